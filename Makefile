@@ -1,0 +1,43 @@
+# farmcover: the two commands a fresh machine needs are `make train` and `make test`.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+# Threads: one torch/BLAS thread is faster and steadier on small machines (see docs/install.md).
+export OMP_NUM_THREADS ?= 1
+export MKL_NUM_THREADS ?= 1
+
+.PHONY: help venv test test-fast lint format type bench train clean
+
+help:  ## list the targets
+	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  make %-10s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml constraints.txt
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
+	touch $(STAMP)
+
+venv: $(STAMP)  ## create .venv from constraints.txt (tested versions, CPU torch)
+
+test: $(STAMP)  ## run the test suite
+	$(BIN)/python -m pytest -n 2 -q
+
+test-fast: $(STAMP)  ## tests without the slow regression checks
+	$(BIN)/python -m pytest -n 2 -q -m "not slow"
+
+lint: $(STAMP)  ## ruff lint + format check, mypy
+	$(BIN)/ruff check farmcover tests
+	$(BIN)/ruff format --check farmcover tests
+	$(BIN)/mypy
+
+format: $(STAMP)  ## apply ruff format and safe fixes
+	$(BIN)/ruff format farmcover tests
+	$(BIN)/ruff check --fix farmcover tests
+
+bench: $(STAMP)  ## environment and planner benchmarks (numbers for docs/results.md)
+	$(BIN)/farmcover benchmark env
+	$(BIN)/farmcover benchmark planners
+
+clean:  ## remove the venv and caches
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis

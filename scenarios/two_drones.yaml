@@ -1,0 +1,22 @@
+# Two drones over a real 3.6 ha parcel in the Netherlands (Fields2Cover test parcel, BSD-3-Clause),
+# cell size from a 20 MP 1-inch camera at 60 m with 75 % side overlap, westerly wind with drifting shadows.
+name: two_drones
+description: Two UAVs, real NL parcel, camera at 60 m, wind-driven cloud shadows.
+field:
+  path: fields/f2c-test-parcel-nl.json
+cell:
+  camera: {altitude_m: 60, sensor_width_mm: 13.2, focal_length_mm: 8.8, image_width_px: 5472, side_overlap: 0.75}
+fleet:
+  count: 2
+  speed_mps: 8
+clouds:
+  model: wind
+  wind_speed_mps: 8
+  wind_from_deg: 270
+  shadow_fraction: 0.15
+observation:
+  preset: egocentric
+training:
+  timesteps: 2000000
+  quick_timesteps: 200000
+  n_envs: 16
