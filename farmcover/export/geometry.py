@@ -1,0 +1,70 @@
+"""The field outline and the geofence in WGS84, with the ring orientation each output format asks for.
+
+Orientation is measured in ``(lon, lat)`` (east, north), which has the same handedness as the projected
+metres the grid works in. GeoJSON (RFC 7946 §3.1.6) and KML want counter-clockwise shells and clockwise
+holes; QGroundControl documents geofence polygons as clockwise. Writing ``[lat, lon]`` pairs swaps the axes,
+so a ring that is clockwise on the map reads as counter-clockwise if one naively treats its pairs as
+``(x, y)``; every orientation stated here is the one on the map.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from farmcover.field.grid import FieldGrid
+
+#: fence simplification tolerance as a fraction of the cell size; below the margin left around cell centres
+FENCE_SIMPLIFY_CELLS = 0.25
+
+
+def to_lonlat(grid: FieldGrid, geom: Any) -> Any:
+    """A shapely geometry in the grid's projected metres, transformed to WGS84 ``(lon, lat)``."""
+
+    def project(xy: NDArray[np.float64]) -> NDArray[np.float64]:
+        lon, lat = grid.xy_to_lonlat(xy[:, 0], xy[:, 1])
+        return np.column_stack([lon, lat])
+
+    return shapely.transform(geom, project)
+
+
+def polygons(geom: Any) -> list[Any]:
+    """The non-empty polygons of a geometry (Polygon, MultiPolygon or collection), largest first."""
+    parts = [p for p in shapely.get_parts(geom) if isinstance(p, shapely.Polygon) and not p.is_empty]
+    return sorted(parts, key=lambda p: -p.area)
+
+
+def field_lonlat(grid: FieldGrid) -> list[Any]:
+    """Field polygons in lon/lat, shells counter-clockwise and holes clockwise (RFC 7946)."""
+    # simplify(0) drops only collinear vertices (the corners of every cell along a straight edge)
+    geom = to_lonlat(grid, grid.outline_m().simplify(0))
+    return [shapely.orient_polygons(p, exterior_cw=False) for p in polygons(geom)]
+
+
+def fence_lonlat(grid: FieldGrid, margin_m: float | None = None) -> list[Any]:
+    """Geofence polygons in lon/lat: the field outline grown by ``margin_m`` (one cell by default).
+
+    The margin keeps every waypoint (a cell centre, which the rasteriser may place slightly outside the
+    field polygon under the ``touched`` rule) and the drone's overshoot in turns inside the fence. The result
+    is simplified by a quarter cell (mitre joins keep the corners square) so the fence stays small enough
+    for autopilots' fence storage.
+    """
+    margin = grid.cell_size_m if margin_m is None else float(margin_m)
+    grown = grid.outline_m().buffer(margin, join_style="mitre")
+    grown = grown.simplify(FENCE_SIMPLIFY_CELLS * grid.cell_size_m, preserve_topology=True)
+    geom = to_lonlat(grid, grown)
+    return [shapely.orient_polygons(p, exterior_cw=True) for p in polygons(geom)]
+
+
+def ring_lonlat(ring: Any) -> NDArray[np.float64]:
+    """``float64[n, 2]`` ``(lon, lat)`` of a closed ring (first point repeated at the end)."""
+    return np.asarray(ring.coords, dtype=np.float64)[:, :2]
+
+
+def signed_area(lonlat: NDArray[np.float64]) -> float:
+    """Shoelace area of a ring in ``(lon, lat)``: positive when counter-clockwise on the map."""
+    x, y = lonlat[:, 0], lonlat[:, 1]
+    return 0.5 * float(np.sum(x[:-1] * y[1:] - x[1:] * y[:-1]))

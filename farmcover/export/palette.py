@@ -1,0 +1,38 @@
+"""One colour per drone, shared by the PNG and the KML styles (matplotlib's tab20, reordered so the first ten
+are the strong tab10 colours)."""
+
+from __future__ import annotations
+
+_HEX = [
+    "1f77b4",
+    "ff7f0e",
+    "2ca02c",
+    "d62728",
+    "9467bd",
+    "8c564b",
+    "e377c2",
+    "7f7f7f",
+    "bcbd22",
+    "17becf",
+    "aec7e8",
+    "ffbb78",
+    "98df8a",
+    "ff9896",
+    "c5b0d5",
+    "c49c94",
+    "f7b6d2",
+    "c7c7c7",
+    "dbdb8d",
+    "9edae5",
+]
+
+
+def drone_rgb(drone: int) -> tuple[int, int, int]:
+    """``(r, g, b)`` in 0..255 of a drone's colour (cycles after 20 drones)."""
+    h = _HEX[drone % len(_HEX)]
+    return int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16)
+
+
+def drone_hex(drone: int) -> str:
+    """``#rrggbb`` of a drone's colour."""
+    return "#" + _HEX[drone % len(_HEX)]

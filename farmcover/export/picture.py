@@ -1,0 +1,112 @@
+"""A PNG of a plan: the field, each drone's region in its colour, and the flight lines.
+
+Drawn with matplotlib's Agg canvas directly (no pyplot state, no display needed). A cell's region is the
+drone that reaches it first along the paths (all drones move one cell per step), which for partition + STC
+is exactly the partition.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from farmcover.export.geometry import polygons
+from farmcover.export.mission import Mission, format_duration
+from farmcover.export.palette import drone_rgb
+from farmcover.field.grid import FieldGrid
+
+#: longest picture side in pixels
+MAX_SIDE_PX = 1600
+
+
+def first_visitor(grid: FieldGrid, paths: Sequence[NDArray[np.int64]]) -> NDArray[np.int32]:
+    """``int32[H, W]``: the drone that enters each cell first (ties to the lower index), −1 if none."""
+    h, w = grid.shape
+    best_t = np.full(h * w, np.iinfo(np.int64).max, dtype=np.int64)
+    owner = np.full(h * w, -1, dtype=np.int32)
+    for drone, path in enumerate(paths):
+        cells = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+        flat = cells[:, 0] * w + cells[:, 1]
+        t = np.arange(flat.size, dtype=np.int64)
+        first = np.full(h * w, np.iinfo(np.int64).max, dtype=np.int64)
+        np.minimum.at(first, flat, t)
+        better = first < best_t
+        best_t[better] = first[better]
+        owner[better] = drone
+    return owner.reshape(h, w)
+
+
+def render_png(
+    grid: FieldGrid,
+    paths: Sequence[NDArray[np.int64]],
+    missions: Sequence[Mission],
+    title: str,
+    regions: NDArray[np.int32] | None = None,
+) -> bytes:
+    """PNG bytes of the plan; ``regions`` defaults to :func:`first_visitor` of the paths."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    h, w = grid.shape
+    s = grid.cell_size_m
+    owner = first_visitor(grid, paths) if regions is None else regions
+    blocked = np.asarray(grid.blocked, dtype=bool)
+    rgba = np.ones((h, w, 4), dtype=np.float32)
+    rgba[blocked] = (0.55, 0.55, 0.55, 1.0)
+    rgba[~grid.free & ~blocked] = (1.0, 1.0, 1.0, 0.0)
+    unvisited = grid.free & (owner < 0)
+    rgba[unvisited] = (0.85, 0.85, 0.85, 1.0)
+    for drone in range(len(paths)):
+        r, g, b = drone_rgb(drone)
+        # pale region colour so the flight lines stand out on top
+        rgba[grid.free & (owner == drone)] = (
+            0.6 + 0.4 * r / 255,
+            0.6 + 0.4 * g / 255,
+            0.6 + 0.4 * b / 255,
+            1,
+        )
+
+    aspect = h / max(w, 1)
+    width_in = 8.0
+    height_in = float(np.clip(width_in * 0.8 * aspect + 1.2, 3.0, 12.0))
+    dpi = int(min(150, MAX_SIDE_PX / max(width_in, height_in)))
+    fig = Figure(figsize=(width_in, height_in), dpi=dpi)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.imshow(rgba, extent=(0, w * s, -h * s, 0), interpolation="nearest", origin="upper")
+    outline = grid.outline_m()
+    for poly in polygons(outline):
+        for ring in [poly.exterior, *poly.interiors]:
+            xy = np.asarray(ring.coords)
+            ax.plot(xy[:, 0] - grid.x0_m, xy[:, 1] - grid.y0_m, color="black", lw=0.8)
+    handles = []
+    for m in missions:
+        x = (m.cells[:, 1] + 0.5) * s
+        y = -(m.cells[:, 0] + 0.5) * s
+        r, g, b = drone_rgb(m.drone)
+        colour = (r / 255, g / 255, b / 255)
+        ax.plot(x, y, color=colour, lw=1.6, solid_joinstyle="round")
+        ax.plot(x[:1], y[:1], marker="^", color=colour, markeredgecolor="black", ms=9, ls="none")
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=colour,
+                lw=2,
+                label=f"drone {m.drone}: {m.length_m:.0f} m, {format_duration(m.est_time_s)}",
+            )
+        )
+    ax.set_aspect("equal")
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    ax.set_title(title, fontsize=10)
+    if handles:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return buf.getvalue()
