@@ -39,6 +39,9 @@ def _register() -> None:
     from farmcover.cli import validate
 
     validate.register(app)
+    from farmcover.cli import train
+
+    train.register(app)
 
 
 _register()

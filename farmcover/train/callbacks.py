@@ -1,0 +1,185 @@
+"""The run's stable-baselines3 callback: checkpoints, metrics.csv, evaluations, curriculum, progress,
+signals."""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from farmcover.config import Scenario
+from farmcover.train.checkpoints import save_checkpoint
+from farmcover.train.curriculum import Stage
+from farmcover.train.evaluation import TRAIN_EVAL_SEED, QuickEval, quick_evaluate
+
+METRICS_COLUMNS = [
+    "timesteps",
+    "wall_s",
+    "stage",
+    "agent_steps_per_s",
+    "ep_rew_mean",
+    "ep_len_mean",
+    "eval_completion_rate",
+    "eval_steps_mean",
+    "eval_coverage_mean",
+    "eval_ratio_to_lower_bound",
+]
+
+
+class MetricsLog:
+    """Append-only ``metrics.csv`` (one row per PPO update); flushed after every row so a killed run keeps
+    it."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        new = not path.is_file() or path.stat().st_size == 0
+        self._fh = path.open("a", newline="", encoding="utf-8")
+        self._writer = csv.DictWriter(self._fh, fieldnames=METRICS_COLUMNS)
+        if new:
+            self._writer.writeheader()
+            self._fh.flush()
+
+    def write(self, row: dict[str, Any]) -> None:
+        self._writer.writerow({k: _fmt(row.get(k)) for k in METRICS_COLUMNS})
+        self._fh.flush()
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return "" if math.isnan(value) else f"{value:.6g}"
+    return str(value)
+
+
+class RunCallback(BaseCallback):
+    """Everything a run does between PPO updates.
+
+    Checkpoints and evaluations happen at the start of a rollout (right after an update), when the step count
+    has crossed the next multiple of ``checkpoint_every`` / ``eval_every``. ``stop_requested`` (set by the
+    SIGINT/SIGTERM handler) ends ``learn`` at the next step; ``advance`` is set when the stage's completion
+    threshold is met, which also ends ``learn`` so the runner can switch to the next stage.
+    """
+
+    def __init__(
+        self,
+        *,
+        scenario: Scenario,
+        stage: Stage,
+        checkpoint_dir: Path,
+        checkpoint_every: int,
+        keep: int,
+        eval_every: int,
+        eval_episodes: int,
+        metrics: MetricsLog,
+        wall_offset_s: float,
+        on_checkpoint: Callable[[int], None],
+        progress: Any = None,
+        log: Callable[[str], None] = print,
+    ) -> None:
+        super().__init__()
+        self.scenario = scenario
+        self.stage = stage
+        self.checkpoint_dir = checkpoint_dir
+        self.checkpoint_every = checkpoint_every
+        self.keep = keep
+        self.eval_every = eval_every
+        self.eval_episodes = eval_episodes
+        self.metrics = metrics
+        self.wall_offset_s = wall_offset_s
+        self.on_checkpoint = on_checkpoint
+        self.progress = progress
+        self.log = log
+        self.stop_requested = False
+        self.advance = False
+        self.last_eval: QuickEval | None = None
+        self._t0 = time.perf_counter()
+        self._start_steps = 0
+        self._last_row_steps = 0
+        self._last_row_time = 0.0
+        self._next_ckpt = 0
+        self._next_eval = 0
+
+    def _on_training_start(self) -> None:
+        steps = int(self.model.num_timesteps)
+        self._t0 = time.perf_counter()
+        self._start_steps = steps
+        self._last_row_steps = steps
+        self._last_row_time = self._t0
+        self._next_ckpt = (steps // self.checkpoint_every + 1) * self.checkpoint_every
+        self._next_eval = (steps // self.eval_every + 1) * self.eval_every
+
+    def wall_s(self) -> float:
+        return self.wall_offset_s + (time.perf_counter() - self._t0)
+
+    def _on_rollout_start(self) -> None:
+        steps = int(self.model.num_timesteps)
+        if steps == self._last_row_steps:
+            return  # first rollout of this learn() call: nothing new to record
+        now = time.perf_counter()
+        row: dict[str, Any] = {
+            "timesteps": steps,
+            "wall_s": round(self.wall_s(), 3),
+            "stage": self.stage.name,
+            "agent_steps_per_s": (steps - self._last_row_steps) / max(now - self._last_row_time, 1e-9),
+            "ep_rew_mean": _mean_of(self.model.ep_info_buffer, "r"),
+            "ep_len_mean": _mean_of(self.model.ep_info_buffer, "l"),
+        }
+        if steps >= self._next_eval:
+            self._next_eval = (steps // self.eval_every + 1) * self.eval_every
+            ev = self.evaluate()
+            row.update(
+                eval_completion_rate=ev.completion_rate,
+                eval_steps_mean=ev.steps_mean,
+                eval_coverage_mean=ev.coverage_mean,
+                eval_ratio_to_lower_bound=ev.ratio_to_lower_bound_mean,
+            )
+            thr = self.stage.completion_threshold
+            if not self.stage.last and thr is not None and ev.completion_rate >= thr:
+                self.log(
+                    f"stage {self.stage.name}: completion {ev.completion_rate:.2f} ≥ {thr:.2f} "
+                    f"at {steps} steps; advancing"
+                )
+                self.advance = True
+        self.metrics.write(row)
+        self._last_row_steps = steps
+        self._last_row_time = time.perf_counter()
+        if steps >= self._next_ckpt:
+            self._next_ckpt = (steps // self.checkpoint_every + 1) * self.checkpoint_every
+            self.save(steps)
+
+    def evaluate(self) -> QuickEval:
+        ev = quick_evaluate(
+            self.scenario,
+            self.model,  # type: ignore[arg-type]
+            self.eval_episodes,
+            TRAIN_EVAL_SEED,
+            clouds=self.stage.clouds,
+        )
+        self.last_eval = ev
+        return ev
+
+    def save(self, steps: int) -> Path:
+        path = save_checkpoint(self.model, self.checkpoint_dir, steps, self.keep)  # type: ignore[arg-type]
+        self.on_checkpoint(steps)
+        return path
+
+    def _on_step(self) -> bool:
+        if self.progress is not None:
+            self.progress.update(int(self.training_env.num_envs))
+        return not (self.stop_requested or self.advance)
+
+
+def _mean_of(buffer: Any, key: str) -> float | None:
+    if not buffer:
+        return None
+    return float(np.mean([ep[key] for ep in buffer]))

@@ -1,0 +1,50 @@
+"""The learning-curve PNG of a run, drawn from its ``metrics.csv``."""
+
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+from pathlib import Path
+
+
+def _column(rows: list[dict[str, str]], key: str) -> tuple[list[float], list[float]]:
+    xs, ys = [], []
+    for row in rows:
+        if row.get(key):
+            xs.append(float(row["timesteps"]))
+            ys.append(float(row[key]))
+    return xs, ys
+
+
+def learning_curve(metrics_csv: Path, png: Path) -> Path:
+    """Plot mean episode reward per drone and evaluation completion rate against agent-steps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with metrics_csv.open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=100)
+    xs, ys = _column(rows, "ep_rew_mean")
+    ax.plot(xs, ys, color="tab:blue", label="episode reward per drone")
+    ax.set_xlabel("agent-steps")
+    ax.set_ylabel("episode reward per drone", color="tab:blue")
+    ax2 = ax.twinx()
+    ex, ey = _column(rows, "eval_completion_rate")
+    ax2.plot(ex, ey, "o-", color="tab:green", label="evaluation completion rate")
+    ax2.set_ylim(-0.02, 1.02)
+    ax2.set_ylabel("evaluation completion rate", color="tab:green")
+    ax.set_title(f"learning curve: {metrics_csv.parent.name}")
+    fig.tight_layout()
+    fd, tmp = tempfile.mkstemp(prefix=f".{png.stem}.", suffix=".png", dir=png.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format="png")
+        os.replace(tmp, png)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return png

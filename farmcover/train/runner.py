@@ -1,0 +1,446 @@
+"""``farmcover train``: one shared PPO policy for all drones, in a run folder that can be resumed.
+
+Run folder (``--out``)::
+
+    scenario.yaml          the resolved scenario (paths made absolute), what the run trains on
+    run.json               seeds, budget, vec route, library versions, scenario digest, each start/resume
+    state.json             curriculum stage and step count of the newest checkpoint
+    checkpoints/           model_<steps>.zip, written atomically, the newest ``keep_checkpoints`` kept
+    tb/                    TensorBoard logs (``tensorboard --logdir <out>/tb``)
+    metrics.csv            one row per PPO update: steps, wall time, throughput, episode reward, evaluations
+    model.zip              the final policy (load it with ``farmcover evaluate --policy``)
+    eval.json              its quick evaluation on ``training.eval_episodes`` held-out seeds
+    learning_curve.png     reward and evaluation completion against steps
+    eval.gif               one evaluation episode (when farmcover.render is available)
+
+Steps are agent-steps: one step of ``n_envs`` environments with ``k`` drones counts ``n_envs · k``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import platform
+import signal
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+from stable_baselines3.common.utils import set_random_seed
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor
+
+from farmcover.config import Scenario
+from farmcover.errors import FarmcoverError
+from farmcover.train.callbacks import MetricsLog, RunCallback
+from farmcover.train.checkpoints import list_checkpoints, load_newest, save_model_atomic
+from farmcover.train.curriculum import Stage, stages_of
+from farmcover.train.evaluation import TRAIN_EVAL_SEED, quick_evaluate
+from farmcover.train.model import build_ppo, ppo_gamma, ppo_kwargs
+from farmcover.train.vec import VecKind, make_vec_env
+
+
+class RunFolderError(FarmcoverError):
+    """The output folder cannot be used for this run (already holds one, or holds another scenario's)."""
+
+
+class TrainingInterrupted(FarmcoverError):
+    """SIGINT/SIGTERM stopped training; a checkpoint was written first."""
+
+    def __init__(self, message: str, checkpoint: Path, signum: int) -> None:
+        super().__init__(message)
+        self.checkpoint = checkpoint
+        self.signum = signum
+
+
+@dataclass
+class TrainResult:
+    """What a finished (or interrupted) run left behind."""
+
+    run_dir: Path
+    model_path: Path
+    timesteps: int
+    wall_s: float
+    agent_steps_per_s: float
+    resumed_from: int | None
+    evaluation: dict[str, Any] = field(default_factory=dict)
+
+
+# ----------------------------------------------------------------------------------------- run folder
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and :func:`os.replace`."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def resolved_scenario(scenario: Scenario) -> dict[str, Any]:
+    """The scenario as a mapping with its file paths made absolute, so the run folder stands on its own."""
+    data = scenario.model_dump(mode="json")
+    f = data["field"]
+    if f.get("path"):
+        f["path"] = str(scenario.resolve(f["path"]).resolve())
+    f["no_fly"] = [str(scenario.resolve(p).resolve()) for p in f.get("no_fly", [])]
+    clouds = [data["clouds"]] + [s["clouds"] for s in data["training"]["curriculum"]]
+    for c in clouds:
+        c["polygons"] = [str(scenario.resolve(p).resolve()) for p in c.get("polygons", [])]
+    data["name"] = scenario.display_name
+    return data
+
+
+def library_versions() -> dict[str, str]:
+    """Versions of the libraries a run depends on (written to run.json)."""
+    import gymnasium
+    import pettingzoo
+    import stable_baselines3
+
+    import farmcover
+
+    versions = {
+        "farmcover": farmcover.__version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "torch": torch.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "gymnasium": gymnasium.__version__,
+        "pettingzoo": pettingzoo.__version__,
+    }
+    with contextlib.suppress(Exception):
+        import supersuit
+
+        versions["supersuit"] = getattr(supersuit, "__version__", "unknown")
+    return versions
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise RunFolderError(f"{path}: unreadable ({exc})") from None
+    if not isinstance(data, dict):
+        raise RunFolderError(f"{path}: not a JSON object")
+    return data
+
+
+# ---------------------------------------------------------------------------------------------- train
+
+
+def train(
+    scenario: Scenario,
+    out: str | Path,
+    *,
+    timesteps: int | None = None,
+    quick: bool = False,
+    seed: int | None = None,
+    resume: bool = False,
+    vec: VecKind | None = None,
+    progress: bool = True,
+    log: Any = None,
+) -> TrainResult:
+    """Train (or resume training) the shared policy of ``scenario`` into the run folder ``out``.
+
+    Args:
+        scenario: the scenario; ``training`` gives the PPO settings, budget, curriculum and checkpointing.
+        out: run folder (created).
+        timesteps: total agent-steps; ``training.timesteps`` (or ``training.quick_timesteps`` with ``quick``).
+        quick: use the short budget of ``make train``.
+        seed: overrides ``training.seed``.
+        resume: continue from the newest checkpoint of ``out`` that loads (weights, optimizer, step count).
+        vec: ``native`` (default from the scenario) or ``supersuit``.
+        progress: show a progress bar on stderr.
+        log: a ``print``-like function for status lines (default: stderr).
+
+    Raises:
+        RunFolderError: ``out`` already holds a run (without ``resume``) or another scenario's run.
+        TrainingInterrupted: SIGINT/SIGTERM arrived; a checkpoint was written before raising.
+    """
+    say = log if log is not None else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    torch.set_num_threads(1)
+    tr = scenario.training
+    seed = tr.seed if seed is None else int(seed)
+    vec_kind: VecKind = vec if vec is not None else tr.vec
+    total = int(timesteps if timesteps is not None else (tr.quick_timesteps if quick else tr.timesteps))
+    ppo_kwargs(scenario)  # validate before touching the folder
+    run_dir = Path(out)
+    ckpt_dir = run_dir / "checkpoints"
+    run_json = run_dir / "run.json"
+    state_json = run_dir / "state.json"
+    digest = scenario.digest()
+
+    if resume:
+        if not run_json.is_file():
+            raise RunFolderError(
+                f"{run_dir}: no run to resume (run.json missing); start one without --resume"
+            )
+        info = _read_json(run_json)
+        if info.get("scenario_digest") != digest:
+            raise RunFolderError(
+                f"{run_dir}: was started with another scenario "
+                f"(digest {str(info.get('scenario_digest'))[:12]}, this one {digest[:12]}); "
+                "resume with the same scenario or choose a new --out"
+            )
+        seed = int(info.get("seed", seed))
+        vec_kind = vec if vec is not None else info.get("vec", vec_kind)
+    else:
+        if run_json.is_file() or list_checkpoints(ckpt_dir):
+            raise RunFolderError(
+                f"{run_dir}: already holds a run; pass --resume to continue it or choose another --out"
+            )
+        run_dir.mkdir(parents=True, exist_ok=True)
+        info = {
+            "scenario": str(scenario.source) if scenario.source is not None else None,
+            "scenario_digest": digest,
+            "seed": seed,
+            "vec": vec_kind,
+            "n_envs": tr.n_envs,
+            "drones": scenario.fleet.count,
+            "ppo": ppo_kwargs(scenario),
+            "versions": library_versions(),
+            "platform": {"machine": platform.machine(), "system": platform.system(), "cpus": os.cpu_count()},
+            "torch_threads": torch.get_num_threads(),
+            "starts": [],
+        }
+        write_atomic(run_dir / "scenario.yaml", yaml.safe_dump(resolved_scenario(scenario), sort_keys=False))
+    ckpt_dir.mkdir(parents=True, exist_ok=True)
+
+    stages = stages_of(scenario)
+    state = _read_json(state_json) if (resume and state_json.is_file()) else {}
+    stage_idx = min(int(state.get("stage", 0)), len(stages) - 1)
+    stage_start = int(state.get("stage_started_at", 0))
+    wall_offset = float(state.get("wall_s", 0.0))
+    gamma = ppo_gamma(scenario)
+
+    env = _make_env(scenario, stages[stage_idx], seed, vec_kind, gamma)
+    model = build_ppo(
+        scenario, env, seed=seed if vec_kind == "native" else None, tensorboard_log=str(run_dir / "tb")
+    )
+    if vec_kind != "native":
+        # PPO(seed=...) calls env.seed(), which SuperSuit's ConcatVecEnv lacks: seed the libraries here and
+        # let the vec env be reset with the seed (its constructor does).
+        set_random_seed(seed)
+        model.action_space.seed(seed)
+    resumed_from: int | None = None
+    if resume:
+        loaded = load_newest(model, ckpt_dir)
+        if loaded is None:
+            say(f"{run_dir}: no checkpoint loads; starting from step 0")
+            stage_idx, stage_start, wall_offset = 0, 0, 0.0
+        else:
+            resumed_from = loaded[0]
+            state_steps = int(state.get("timesteps", resumed_from))
+            if state_steps != resumed_from:  # state.json belongs to a newer checkpoint that did not load
+                wall_offset = wall_offset * resumed_from / max(state_steps, 1)
+                stage_start = min(stage_start, resumed_from)
+            say(f"resuming from {loaded[1].name} at {resumed_from} steps (stage {stages[stage_idx].name})")
+            # fresh episodes, seeded from the step count so a resumed run is reproducible
+            env.close()
+            env = _make_env(scenario, stages[stage_idx], seed + resumed_from, vec_kind, gamma)
+            model.set_env(env)
+    info["starts"] = [
+        *info.get("starts", []),
+        {"time": time.time(), "from_timesteps": resumed_from or 0, "total": total},
+    ]
+    write_atomic(run_json, json.dumps(info, indent=2))
+
+    def record_state(steps: int) -> None:
+        write_atomic(
+            state_json,
+            json.dumps(
+                {
+                    "timesteps": steps,
+                    "stage": stage_idx,
+                    "stage_name": stages[stage_idx].name,
+                    "stage_started_at": stage_start,
+                    "wall_s": round(cb.wall_s(), 3),
+                }
+            ),
+        )
+
+    metrics = MetricsLog(run_dir / "metrics.csv")
+    bar = _progress_bar(total, int(model.num_timesteps)) if progress else None
+    t_start = time.perf_counter()
+    steps_start = int(model.num_timesteps)
+    cb = _callback(scenario, stages[stage_idx], ckpt_dir, metrics, wall_offset, record_state, bar, say)
+    old_handlers = _install_signal_handlers(lambda: cb)
+    try:
+        while int(model.num_timesteps) < total:
+            stage = stages[stage_idx]
+            budget = total - int(model.num_timesteps)
+            if not stage.last and stage.max_timesteps is not None:
+                budget = min(budget, stage_start + stage.max_timesteps - int(model.num_timesteps))
+            if budget > 0:
+                model.learn(
+                    budget, callback=cb, reset_num_timesteps=False, tb_log_name="ppo", progress_bar=False
+                )
+            steps = int(model.num_timesteps)
+            if cb.stop_requested:
+                path = cb.save(steps)
+                signum = getattr(cb, "signum", signal.SIGINT)
+                raise TrainingInterrupted(
+                    f"interrupted by {signal.Signals(signum).name} at {steps} steps; checkpoint {path} "
+                    f"(continue with --resume)",
+                    path,
+                    signum,
+                )
+            stage_over = cb.advance or (
+                not stage.last
+                and stage.max_timesteps is not None
+                and steps >= stage_start + stage.max_timesteps
+            )
+            if not stage_over:
+                continue
+            if not cb.advance:
+                say(
+                    f"stage {stage.name}: step budget {stage.max_timesteps} spent at {steps} steps; advancing"
+                )
+            stage_idx += 1
+            stage_start = steps
+            wall_offset = cb.wall_s()
+            env.close()
+            env = _make_env(scenario, stages[stage_idx], seed + steps, vec_kind, gamma)
+            model.set_env(env)
+            cb = _callback(
+                scenario, stages[stage_idx], ckpt_dir, metrics, wall_offset, record_state, bar, say
+            )
+            say(f"stage {stages[stage_idx].name} from {steps} steps")
+        steps = int(model.num_timesteps)
+        cb.save(steps)
+    finally:
+        _restore_signal_handlers(old_handlers)
+        metrics.close()
+        if bar is not None:
+            bar.close()
+        env.close()
+
+    elapsed = time.perf_counter() - t_start
+    wall = cb.wall_s()
+    model_path = save_model_atomic(model, run_dir / "model.zip")
+    frames: list[np.ndarray] | None = [] if _render_available() else None
+    final_stage = stages[stage_idx]
+    ev = quick_evaluate(
+        scenario, model, tr.eval_episodes, TRAIN_EVAL_SEED, clouds=final_stage.clouds, frames=frames
+    )
+    evaluation = {**ev.as_dict(), "stage": final_stage.name, "seed": TRAIN_EVAL_SEED}
+    write_atomic(run_dir / "eval.json", json.dumps(evaluation, indent=2))
+    _finish_artifacts(run_dir, frames, say)
+    rate = (steps - steps_start) / max(elapsed, 1e-9)
+    say(
+        f"trained {steps} steps in {wall:.1f} s ({rate:,.0f} agent-steps/s); completion "
+        f"{ev.completion_rate:.2f}, steps/lower bound {ev.ratio_to_lower_bound_mean:.3f} → {model_path}"
+    )
+    return TrainResult(run_dir, model_path, steps, wall, rate, resumed_from, evaluation)
+
+
+def _make_env(scenario: Scenario, stage: Stage, seed: int, vec: VecKind, gamma: float) -> VecEnv:
+    clouds = None if stage.clouds == scenario.clouds else stage.clouds
+    env = make_vec_env(scenario, scenario.training.n_envs, seed, vec=vec, clouds=clouds, gamma=gamma)
+    return VecMonitor(env)
+
+
+def _callback(
+    scenario: Scenario,
+    stage: Stage,
+    ckpt_dir: Path,
+    metrics: MetricsLog,
+    wall_offset: float,
+    on_checkpoint: Any,
+    bar: Any,
+    say: Any,
+) -> RunCallback:
+    tr = scenario.training
+    return RunCallback(
+        scenario=scenario,
+        stage=stage,
+        checkpoint_dir=ckpt_dir,
+        checkpoint_every=tr.checkpoint_every,
+        keep=tr.keep_checkpoints,
+        eval_every=tr.eval_every,
+        eval_episodes=tr.eval_episodes,
+        metrics=metrics,
+        wall_offset_s=wall_offset,
+        on_checkpoint=on_checkpoint,
+        progress=bar,
+        log=say,
+    )
+
+
+def _progress_bar(total: int, start: int) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(
+        total=total,
+        initial=min(start, total),
+        unit="step",
+        unit_scale=True,
+        dynamic_ncols=True,
+        file=sys.stderr,
+        disable=None,  # off when stderr is not a terminal
+    )
+
+
+def _install_signal_handlers(get_cb: Any) -> dict[int, Any]:
+    """SIGINT/SIGTERM ask the running callback to stop (a second signal stops at once)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        cb = get_cb()
+        if cb.stop_requested:
+            raise KeyboardInterrupt
+        cb.stop_requested = True
+        cb.signum = signum
+
+    old: dict[int, Any] = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        old[sig] = signal.signal(sig, handler)
+    return old
+
+
+def _restore_signal_handlers(old: dict[int, Any]) -> None:
+    for sig, h in old.items():
+        signal.signal(sig, h)
+
+
+def _render_available() -> bool:
+    import importlib
+
+    try:
+        mod = importlib.import_module("farmcover.render")
+    except ImportError:
+        return False
+    return hasattr(mod, "render_rgb") and hasattr(mod, "save_gif")
+
+
+def _finish_artifacts(run_dir: Path, frames: list[np.ndarray] | None, say: Any) -> None:
+    from farmcover.train.plots import learning_curve
+
+    try:
+        learning_curve(run_dir / "metrics.csv", run_dir / "learning_curve.png")
+    except Exception as exc:  # a plot must never lose a trained model
+        say(f"learning curve not written: {exc}")
+    if frames:
+        import importlib
+
+        try:
+            importlib.import_module("farmcover.render").save_gif(frames, run_dir / "eval.gif")
+        except Exception as exc:
+            say(f"evaluation GIF not written: {exc}")
