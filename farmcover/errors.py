@@ -29,3 +29,7 @@ class ModelLoadError(FarmcoverError):
 
 class ExportError(FarmcoverError):
     """A mission cannot be exported."""
+
+
+class PlanningError(FarmcoverError):
+    """A coverage plan cannot be made (start outside the field, unknown planner, ...)."""
