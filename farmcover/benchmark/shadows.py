@@ -7,8 +7,8 @@ from ``../shared/data/cloud/`` at run time and never copied into the repository.
 
 Method (see docs/shadows.md):
 
-1. Solar zenith from the NOAA "General Solar Position Calculations" (Spencer 1971 Fourier series for the
-   declination and the equation of time); clear-sky GHI from the Haurwitz (1945) model
+1. Solar zenith from the Astronomical Almanac's low-precision solar coordinates (USNO "Approximate Solar
+   Coordinates", about 0.01°); clear-sky GHI from the Haurwitz (1945) model
    ``GHI_clear = 1098 · cos z · exp(−0.059 / cos z)`` W/m².
 2. The array reads about 1.47 × Haurwitz in direct sun — above the top-of-atmosphere horizontal irradiance
    (≈ 890 W/m² for this hour) — so the clear-sky curve is scaled by one factor fitted to the data: the mode of
@@ -178,35 +178,25 @@ def load_melpitz(path: str | Path | None = None) -> IrradianceSeries:
 
 
 def solar_zenith_deg(times: NDArray[np.datetime64], lat_deg: float, lon_deg: float) -> FloatArray:
-    """Solar zenith angle in degrees (NOAA General Solar Position Calculations, Spencer 1971 series).
+    """Solar zenith angle in degrees from the Astronomical Almanac's low-precision solar coordinates.
 
-    Accurate to a few hundredths of a degree in the declination and about half a minute in the equation of
-    time, far below what a 1 s irradiance threshold needs. ``times`` are UTC.
+    The algorithm of the U.S. Naval Observatory's "Approximate Solar Coordinates" (also the basis of
+    Michalsky 1988): mean longitude and anomaly of the Sun from days since J2000.0, ecliptic longitude,
+    obliquity, right ascension and declination, and the hour angle from Greenwich mean sidereal time. About
+    0.01° in 1950–2050, far below what a 1 s irradiance threshold needs. (The Spencer 1971 Fourier series is
+    simpler but off by up to ~0.5° in declination near the equinoxes, a day's phase of the leap cycle.)
+    ``times`` are UTC; refraction is ignored.
     """
     t = np.asarray(times, dtype="datetime64[s]")
-    doy = (t.astype("datetime64[D]") - t.astype("datetime64[Y]")).astype(np.int64)  # 0 on 1 January
-    hour = (t - t.astype("datetime64[D]")).astype(np.int64) / 3600.0
-    year = t.astype("datetime64[Y]").astype(np.int64) + 1970
-    leap = ((year % 4 == 0) & (year % 100 != 0)) | (year % 400 == 0)
-    gamma = 2.0 * np.pi / np.where(leap, 366.0, 365.0) * (doy + (hour - 12.0) / 24.0)
-    eot_min = 229.18 * (
-        0.000075
-        + 0.001868 * np.cos(gamma)
-        - 0.032077 * np.sin(gamma)
-        - 0.014615 * np.cos(2 * gamma)
-        - 0.040849 * np.sin(2 * gamma)
-    )
-    decl = (
-        0.006918
-        - 0.399912 * np.cos(gamma)
-        + 0.070257 * np.sin(gamma)
-        - 0.006758 * np.cos(2 * gamma)
-        + 0.000907 * np.sin(2 * gamma)
-        - 0.002697 * np.cos(3 * gamma)
-        + 0.00148 * np.sin(3 * gamma)
-    )
-    true_solar_min = hour * 60.0 + eot_min + 4.0 * lon_deg
-    hour_angle = np.radians(true_solar_min / 4.0 - 180.0)
+    n = (t - np.datetime64("2000-01-01T12:00:00", "s")).astype(np.int64) / 86400.0  # days since J2000.0
+    mean_lon = np.radians((280.460 + 0.9856474 * n) % 360.0)
+    anomaly = np.radians((357.528 + 0.9856003 * n) % 360.0)
+    ecl_lon = mean_lon + np.radians(1.915) * np.sin(anomaly) + np.radians(0.020) * np.sin(2 * anomaly)
+    obliquity = np.radians(23.439 - 0.0000004 * n)
+    right_asc = np.arctan2(np.cos(obliquity) * np.sin(ecl_lon), np.cos(ecl_lon))
+    decl = np.arcsin(np.sin(obliquity) * np.sin(ecl_lon))
+    gmst_h = (18.697374558 + 24.06570982441908 * n) % 24.0
+    hour_angle = np.radians(gmst_h * 15.0 + lon_deg) - right_asc
     phi = np.radians(lat_deg)
     cos_z = np.sin(phi) * np.sin(decl) + np.cos(phi) * np.cos(decl) * np.cos(hour_angle)
     return np.asarray(np.degrees(np.arccos(np.clip(cos_z, -1.0, 1.0))), dtype=np.float64)
@@ -644,7 +634,7 @@ def run(
             "citation": "Macke et al. 2017, ACP 17, 4887, doi:10.5194/acp-17-4887-2017",
         },
         "clear_sky": {
-            "model": "Haurwitz (1945), NOAA/Spencer solar position, scaled to the array's direct-sun level",
+            "model": "Haurwitz (1945), Almanac low-precision solar position, scaled to the array's direct-sun level",
             "zenith_deg_start": round(float(csi.zenith_deg[0]), 3),
             "zenith_deg_end": round(float(csi.zenith_deg[-1]), 3),
             "ghi_clear_start": round(float(csi.ghi_clear[0]), 1),
