@@ -12,6 +12,7 @@ refused.
 
 from __future__ import annotations
 
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -116,7 +117,10 @@ def load_policy(
                 f"gives {space.shape}"
             )
         return model
-    model = build_ppo(scenario, spaces_env(scenario, space), seed=0)
+    with warnings.catch_warnings():
+        # the one-slot env makes SB3 warn that batch_size does not divide the rollout (no matter here)
+        warnings.simplefilter("ignore", UserWarning)
+        model = build_ppo(scenario, spaces_env(scenario, space), seed=0)
     try:
         # the same route as PPO.set_parameters (load_data=False: ``data`` is never read; tensors through
         # torch.load(weights_only=True)), but strict on the policy alone so a zip without optimizer state

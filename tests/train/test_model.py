@@ -1,0 +1,68 @@
+"""PPO settings from the scenario, network choice per observation shape."""
+
+from __future__ import annotations
+
+import re
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from farmcover.errors import ScenarioError
+from farmcover.train.load import spaces_env
+from farmcover.train.model import SmallCnn, allowed_ppo_keys, build_ppo, ppo_kwargs
+
+
+@pytest.fixture
+def with_ppo(make_scenario, tiny_yaml):
+    return lambda ppo: make_scenario(_ppo_text(tiny_yaml, ppo))
+
+
+def _ppo_text(tiny_yaml: str, ppo: str) -> str:
+    return re.sub(r"(?m)^  ppo: .*$", f"  ppo: {ppo}", tiny_yaml)
+
+
+def test_ppo_kwargs_use_sb3_names_over_defaults(tiny) -> None:
+    kw = ppo_kwargs(tiny)
+    assert kw["n_steps"] == 64 and kw["batch_size"] == 256 and kw["gamma"] == 0.95
+    assert kw["n_epochs"] == 4  # scenario value
+    assert "clip_range" in allowed_ppo_keys() and "policy_kwargs" not in allowed_ppo_keys()
+
+
+def test_unknown_ppo_key_is_named(with_ppo) -> None:
+    sc = with_ppo("{n_step: 64}")
+    with pytest.raises(ScenarioError, match=r"tiny\.yaml: training\.ppo\.n_step: unknown PPO argument"):
+        ppo_kwargs(sc)
+
+
+def test_reserved_ppo_key_says_where_it_belongs(with_ppo) -> None:
+    sc = with_ppo("{seed: 4}")
+    with pytest.raises(ScenarioError, match=r"training\.ppo\.seed: not allowed here \(use training\.seed"):
+        ppo_kwargs(sc)
+
+
+def test_bad_ppo_value_is_named(with_ppo) -> None:
+    sc = with_ppo("{batch_size: 1}")
+    with pytest.raises(ScenarioError, match=r"training\.ppo\.batch_size: must be at least 2"):
+        ppo_kwargs(sc)
+    sc = with_ppo("{gamma: 1.5}")
+    with pytest.raises(ScenarioError, match=r"training\.ppo\.gamma: must lie in \(0, 1\]"):
+        ppo_kwargs(sc)
+
+
+def test_mlp_follows_net_arch_and_activation(tiny) -> None:
+    model = build_ppo(tiny, spaces_env(tiny, gym.spaces.Box(-1, 1, (52,), np.float32)), seed=0)
+    linears = [m for m in model.policy.mlp_extractor.policy_net if isinstance(m, torch.nn.Linear)]
+    assert [(m.in_features, m.out_features) for m in linears] == [(52, 64), (64, 64)]
+    assert any(isinstance(m, torch.nn.Tanh) for m in model.policy.mlp_extractor.policy_net)
+    assert model.policy.action_net.out_features == 5
+
+
+def test_small_cnn_takes_11x11_images(tiny) -> None:
+    space = gym.spaces.Box(0, 1, (11, 11, 11), np.float32)
+    model = build_ppo(tiny, spaces_env(tiny, space), seed=0)
+    assert isinstance(model.policy.features_extractor, SmallCnn)
+    actions, _ = model.predict(np.zeros((3, 11, 11, 11), np.float32), deterministic=True)
+    assert actions.shape == (3,)
+    assert model.policy.features_extractor.features_dim == 128
