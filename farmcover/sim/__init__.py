@@ -1,0 +1,15 @@
+"""The batched simulation core: drones, cloud shadows, coverage, forecasts (`from farmcover.sim import Sim`).
+
+State of a :class:`Sim` (batch axis first, read-only outside the core): ``pos int64[B,k,2]`` (row, col),
+``covered bool[B,H,W]``, ``visits int32[B,H,W]`` (times any drone entered or started on a cell),
+``shadow bool[B,H,W]`` (shadow after the last step), ``t int64[B]`` (steps this episode), ``battery
+int64[B,k]`` (steps left), ``done bool[B]``, ``n_covered int64[B]``, and the episode totals
+``collisions``, ``shadow_hits``, ``revisits``, ``drone_collisions`` (``int64[B,k]``). The rules are in
+:mod:`farmcover.sim.core`, the cloud models in :mod:`farmcover.sim.clouds` and :mod:`farmcover.sim.wind`.
+"""
+
+from __future__ import annotations
+
+from farmcover.sim.core import TERM_NAMES, Sim, StepResult
+
+__all__ = ["TERM_NAMES", "Sim", "StepResult"]

@@ -1,0 +1,315 @@
+"""Cloud-shadow models of the batched core: ``none``, ``static`` and ``grid``.
+
+The ellipse models ``wind`` and ``stochastic`` live in :mod:`farmcover.sim.wind`. Every model keeps its
+state with a leading batch axis, writes the shadow mask ``shadow[b]`` of the environments it is asked to
+reset or advance, and forecasts the shadow of the coming steps without drawing random numbers.
+
+Timing: ``advance`` moves the clouds from their state at step ``t`` to step ``t + 1``; the drones then move
+against the shadow of ``t + 1`` (see :mod:`farmcover.sim.core`).
+
+``none``
+    No shadow ever.
+``static``
+    A fixed mask: ``clouds.cells`` (``[row, col]``) and ``clouds.polygons`` (shadow polygons in the
+    field's CRS, rasterised with the field's cell rule when the field importer provides it).
+``grid`` (the source study)
+    ``clouds.count`` single-cell obstacles. At reset they are placed on distinct free cells that are no
+    drone's start cell, chosen uniformly (a partial Fisher–Yates shuffle of the candidate cells in row-major
+    order). Each obstacle does an independent uniform random walk over the 4 directions; it moves at the
+    steps ``t`` (counted from 1) with ``t % move_every == 0``, so ``move_every = 2`` is half the drone
+    speed. A move that would leave the grid or enter a cell that is not free is dropped (the obstacle stays).
+    Obstacles may share a cell and may move onto a drone (the drone is then in shadow: it cannot cover
+    that cell, and no collision is counted). The move to step ``t + 1`` is drawn one step ahead, so the
+    obstacle cells of the next step (``next_cells``) are known exactly.
+
+Forecast semantics (:meth:`CloudModel.shadow_forecast`): ``out[b, s-1]`` is the probability that each
+cell is shadowed at step ``t + s``. It is exact (0 or 1) for ``none`` and ``static``. For ``grid`` the first
+step is exact (the move is already drawn) and later steps hold the marginal probability of the random walk
+(one-step diffusion of each obstacle's cell distribution at every move step, obstacles independent:
+``P(shadow) = 1 − Π_i (1 − P_i)``).
+
+Time available (:meth:`CloudModel.time_available`): the steps from now until a cell is next shadowed,
+``horizon`` if not within ``horizon − 1`` steps, 0 when shadowed now. Written with ``p_0`` the shadow now
+and ``p_s`` the forecast, it is ``floor(Σ_{s=0}^{horizon−1} Π_{j≤s} (1 − p_j))``: exactly the first shadowed
+step for 0/1 forecasts, and the expected ``min(T, horizon)`` of the first shadowed step ``T`` (steps treated
+as independent) for probabilistic ones.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from farmcover.config import CloudsSection, Scenario
+from farmcover.errors import ScenarioError
+from farmcover.field.grid import FieldGrid
+from farmcover.sim.rng import BatchRng, next_uniform
+
+_DR = np.array([-1, 1, 0, 0], dtype=np.int64)
+_DC = np.array([0, 0, -1, 1], dtype=np.int64)
+
+
+class CloudModel:
+    """Base of the cloud models. ``shadow`` is the Sim's ``bool[B, H, W]`` array, written in place."""
+
+    #: uniforms one environment may draw in one ``advance`` / one ``reset``
+    rng_step = 0
+    rng_reset = 0
+    #: True where ``shadow_forecast`` is exactly 0/1 for every step (within ``forecast_horizon``)
+    exact = True
+
+    def __init__(
+        self, cfg: CloudsSection, grid: FieldGrid, batch_size: int, shadow: NDArray[np.bool_]
+    ) -> None:
+        self.cfg = cfg
+        self.grid = grid
+        self.free = grid.free
+        self.B = batch_size
+        self.H, self.W = grid.shape
+        self.shadow = shadow
+
+    def reset(self, ids: NDArray[np.int64], rng: BatchRng, starts: NDArray[np.int64]) -> None:
+        """New clouds for environments ``ids`` and their shadow at step 0."""
+        self.shadow[ids] = False
+
+    def advance(self, ids: NDArray[np.int64], t: NDArray[np.int64], rng: BatchRng) -> None:
+        """Move the clouds of ``ids`` from step ``t[b]`` to ``t[b] + 1`` and write their shadow."""
+
+    def shadow_forecast(self, steps: int, t: NDArray[np.int64]) -> NDArray[np.float32]:
+        """``float32[B, steps, H, W]``: probability of shadow at ``t + 1 … t + steps``."""
+        return np.zeros((self.B, steps, self.H, self.W), dtype=np.float32)
+
+    def time_available(self, horizon: int, t: NDArray[np.int64]) -> NDArray[np.int32]:
+        """``int32[B, H, W]``: steps until each cell is next shadowed (``horizon`` if not within it)."""
+        if horizon <= 1:
+            return np.where(self.shadow, 0, horizon).astype(np.int32)
+        return expected_time_available(self.shadow, self.shadow_forecast(horizon - 1, t), horizon)
+
+
+class NoClouds(CloudModel):
+    """``none``: never any shadow."""
+
+    def time_available(self, horizon: int, t: NDArray[np.int64]) -> NDArray[np.int32]:
+        return np.full((self.B, self.H, self.W), horizon, dtype=np.int32)
+
+
+class StaticClouds(CloudModel):
+    """``static``: a fixed shadow mask from ``cells`` and ``polygons``."""
+
+    def __init__(
+        self,
+        cfg: CloudsSection,
+        grid: FieldGrid,
+        batch_size: int,
+        shadow: NDArray[np.bool_],
+        scenario: Scenario | None = None,
+    ) -> None:
+        super().__init__(cfg, grid, batch_size, shadow)
+        mask = np.zeros((self.H, self.W), dtype=bool)
+        for r, c in cfg.cells:
+            if not (0 <= r < self.H and 0 <= c < self.W):
+                raise ScenarioError(
+                    f"clouds.cells: cell [{r}, {c}] lies outside the {self.H}×{self.W} grid of {grid.name}"
+                )
+            mask[r, c] = True
+        if cfg.polygons:
+            mask |= _rasterise_polygons(cfg.polygons, grid, scenario)
+        mask.setflags(write=False)
+        self.mask = mask
+
+    def reset(self, ids: NDArray[np.int64], rng: BatchRng, starts: NDArray[np.int64]) -> None:
+        self.shadow[ids] = self.mask
+
+    def shadow_forecast(self, steps: int, t: NDArray[np.int64]) -> NDArray[np.float32]:
+        out = np.empty((self.B, steps, self.H, self.W), dtype=np.float32)
+        out[:] = self.mask
+        return out
+
+    def time_available(self, horizon: int, t: NDArray[np.int64]) -> NDArray[np.int32]:
+        one = np.where(self.mask, 0, horizon).astype(np.int32)
+        return np.broadcast_to(one, (self.B, self.H, self.W)).copy()
+
+
+def _rasterise_polygons(paths: list[str], grid: FieldGrid, scenario: Scenario | None) -> NDArray[np.bool_]:
+    """Cells whose centre lies inside any of the shadow polygons (files in the field's CRS or lon/lat)."""
+    try:
+        from farmcover.field.pipeline import polygons_mask  # type: ignore[attr-defined]
+    except ImportError:
+        raise ScenarioError(
+            "clouds.polygons: reading shadow polygon files needs the field importer "
+            "(farmcover.field.pipeline.polygons_mask), which is not available; list the cells in "
+            "clouds.cells instead"
+        ) from None
+    files = [scenario.resolve(p) if scenario is not None else p for p in paths]
+    return np.asarray(polygons_mask(files, grid), dtype=bool)
+
+
+class GridClouds(CloudModel):
+    """``grid``: single-cell obstacles doing a 4-direction random walk (the source study).
+
+    Attributes:
+        cells: ``int64[B, count, 2]`` obstacle cells now.
+        next_cells: ``int64[B, count, 2]`` obstacle cells at the next step (already drawn).
+    """
+
+    exact = False
+
+    def __init__(
+        self, cfg: CloudsSection, grid: FieldGrid, batch_size: int, shadow: NDArray[np.bool_]
+    ) -> None:
+        super().__init__(cfg, grid, batch_size, shadow)
+        self.count = int(cfg.count)
+        self.move_every = int(cfg.move_every)
+        self.rng_step = self.count
+        self.rng_reset = 2 * self.count
+        self.cells = np.zeros((batch_size, self.count, 2), dtype=np.int64)
+        self.next_cells = np.zeros((batch_size, self.count, 2), dtype=np.int64)
+        self._candidates = np.zeros((0, 2), dtype=np.int64)
+
+    def set_starts(self, starts: NDArray[np.int64]) -> None:
+        """Candidate obstacle cells: the free cells that are no drone's start, in row-major order."""
+        cand = self.free.copy()
+        cand[starts[:, 0], starts[:, 1]] = False
+        self._candidates = np.argwhere(cand).astype(np.int64)
+        if self.count > len(self._candidates):
+            raise ScenarioError(
+                f"clouds.count: {self.count} grid obstacles need as many free cells off the drone starts, "
+                f"the field {self.grid.name} has {len(self._candidates)}"
+            )
+
+    def reset(self, ids: NDArray[np.int64], rng: BatchRng, starts: NDArray[np.int64]) -> None:
+        _grid_reset(
+            ids, self._candidates, self.cells, self.next_cells, self.free, self.move_every,
+            rng.buf, rng.pos, self.shadow,
+        )  # fmt: skip
+
+    def advance(self, ids: NDArray[np.int64], t: NDArray[np.int64], rng: BatchRng) -> None:
+        _grid_advance(
+            ids, t, self.cells, self.next_cells, self.free, self.move_every, rng.buf, rng.pos, self.shadow
+        )
+
+    def shadow_forecast(self, steps: int, t: NDArray[np.int64]) -> NDArray[np.float32]:
+        out = np.zeros((self.B, steps, self.H, self.W), dtype=np.float32)
+        if steps > 0 and self.count > 0:
+            _grid_forecast(self.next_cells, t, self.free, self.move_every, out)
+        return out
+
+
+@numba.njit(cache=True)
+def _walk(cells: NDArray[np.int64], out: NDArray[np.int64], b: int, free: NDArray[np.bool_],
+          buf: NDArray[np.float64], pos: NDArray[np.int64]) -> None:  # fmt: skip
+    H, W = free.shape
+    for i in range(cells.shape[1]):
+        d = min(int(next_uniform(buf, pos, b) * 4.0), 3)
+        r = cells[b, i, 0] + _DR[d]
+        c = cells[b, i, 1] + _DC[d]
+        if 0 <= r < H and 0 <= c < W and free[r, c]:
+            out[b, i, 0] = r
+            out[b, i, 1] = c
+        else:
+            out[b, i, 0] = cells[b, i, 0]
+            out[b, i, 1] = cells[b, i, 1]
+
+
+@numba.njit(cache=True)
+def _paint(cells: NDArray[np.int64], b: int, shadow: NDArray[np.bool_]) -> None:
+    shadow[b] = False
+    for i in range(cells.shape[1]):
+        shadow[b, cells[b, i, 0], cells[b, i, 1]] = True
+
+
+@numba.njit(cache=True)
+def _grid_reset(ids, cand, cells, next_cells, free, move_every, buf, pos, shadow):
+    m = cand.shape[0]
+    n_obs = cells.shape[1]
+    order = np.empty(m, dtype=np.int64)
+    for n in range(ids.shape[0]):
+        b = ids[n]
+        for j in range(m):
+            order[j] = j
+        for i in range(n_obs):
+            j = i + min(int(next_uniform(buf, pos, b) * (m - i)), m - i - 1)
+            tmp = order[i]
+            order[i] = order[j]
+            order[j] = tmp
+            cells[b, i, 0] = cand[order[i], 0]
+            cells[b, i, 1] = cand[order[i], 1]
+        if 1 % move_every == 0:
+            _walk(cells, next_cells, b, free, buf, pos)
+        else:
+            next_cells[b] = cells[b]
+        _paint(cells, b, shadow)
+
+
+@numba.njit(cache=True)
+def _grid_advance(ids, t, cells, next_cells, free, move_every, buf, pos, shadow):
+    for n in range(ids.shape[0]):
+        b = ids[n]
+        cells[b] = next_cells[b]
+        if (t[b] + 2) % move_every == 0:
+            _walk(cells, next_cells, b, free, buf, pos)
+        _paint(cells, b, shadow)
+
+
+@numba.njit(cache=True)
+def _grid_forecast(next_cells, t, free, move_every, out):
+    B, steps, H, W = out.shape
+    n_obs = next_cells.shape[1]
+    p = np.zeros((n_obs, H, W), dtype=np.float64)
+    q = np.zeros((H, W), dtype=np.float64)
+    for b in range(B):
+        p[:] = 0.0
+        for i in range(n_obs):
+            p[i, next_cells[b, i, 0], next_cells[b, i, 1]] = 1.0
+        for s in range(1, steps + 1):
+            if s > 1 and (t[b] + s) % move_every == 0:
+                for i in range(n_obs):
+                    q[:] = 0.0
+                    for r in range(H):
+                        for c in range(W):
+                            pr = p[i, r, c]
+                            if pr == 0.0:
+                                continue
+                            for d in range(4):
+                                rr = r + _DR[d]
+                                cc = c + _DC[d]
+                                if 0 <= rr < H and 0 <= cc < W and free[rr, cc]:
+                                    q[rr, cc] += 0.25 * pr
+                                else:
+                                    q[r, c] += 0.25 * pr
+                    p[i] = q
+            for r in range(H):
+                for c in range(W):
+                    keep = 1.0
+                    for i in range(n_obs):
+                        keep *= 1.0 - p[i, r, c]
+                    out[b, s - 1, r, c] = 1.0 - keep
+
+
+@numba.njit(cache=True)
+def _expected_ta(shadow, forecast, horizon, out):
+    B, S, H, W = forecast.shape
+    for b in range(B):
+        for r in range(H):
+            for c in range(W):
+                if shadow[b, r, c]:
+                    out[b, r, c] = 0
+                    continue
+                alive = 1.0
+                total = 1.0  # s = 0: not shadowed now
+                for s in range(S):
+                    alive *= 1.0 - forecast[b, s, r, c]
+                    if alive <= 0.0:
+                        break
+                    total += alive
+                out[b, r, c] = min(horizon, int(total + 1e-9))
+
+
+def expected_time_available(
+    shadow: NDArray[np.bool_], forecast: NDArray[np.float32], horizon: int
+) -> NDArray[np.int32]:
+    """``floor(Σ_{s<horizon} P(no shadow at steps 0..s))`` per cell (see the module docstring)."""
+    out = np.empty(shadow.shape, dtype=np.int32)
+    _expected_ta(shadow, forecast, int(horizon), out)
+    return out

@@ -1,0 +1,321 @@
+"""The batched simulation core: drones, cloud shadows, coverage, rewards and episode ends.
+
+All state has a leading batch axis ``B``; one :meth:`Sim.step` advances every environment at once (numba
+kernels loop over the batch, Python never does). The PettingZoo env is the ``B = 1`` case.
+
+Rules of one step (environment ``b`` at step ``t``, actions ``UP, DOWN, LEFT, RIGHT, STAY`` of
+:mod:`farmcover.sim.actions`):
+
+1. **Clouds move first**: the cloud model advances to step ``t + 1`` and writes ``shadow[b]``, the shadow the
+   drones see while they move (so the first step of :meth:`Sim.shadow_forecast` is what blocks them).
+2. **Drones move in index order** ``0 … k−1``. ``STAY`` keeps the cell. A move outside the grid, onto a cell
+   that is not free, or onto a shadowed cell leaves the drone in place and counts a *collision*
+   (``rewards.collision``); a shadowed target also counts a *shadow hit*. A move onto a cell held by another
+   drone — an earlier drone's new cell or a later drone's current cell — leaves the mover in place and
+   counts a *drone collision* (``rewards.drone_collision``): the later mover stays, so swaps and
+   "follow the leader" moves into a cell being vacated by a later drone are refused.
+3. **Revisits**: a successful move onto a cell already entered ``W ≥ 1`` times (start cells count as
+   entered) adds ``rewards.revisit · W``; then the cell's visit count grows by one.
+4. **Coverage**: the cell a flying drone stands on after its move is covered if it is not shadowed now;
+   a newly covered cell adds ``rewards.new_cell`` (when drones share a cell, the lower index gets it).
+   Coverage is never credited in shadow. At reset each drone's start cell is covered if not shadowed.
+5. **Step cost and battery**: every flying drone adds ``rewards.step`` and uses one step of battery. With
+   ``fleet.battery_s`` a drone flies ``floor(battery_s · speed_mps / cell_size_m)`` steps (one step is the
+   time to cross one cell); then it is *landed*: it keeps its cell (and still blocks it), ignores actions,
+   covers nothing and gets no reward.
+6. **Episode end**: ``terminated`` when every free cell is covered; otherwise ``truncated`` when ``t + 1``
+   reaches ``max_steps`` or every battery is empty. Never both. ``max_steps`` is ``episode.max_steps``, else
+   ``max(50, ceil(episode.max_steps_factor × lower_bound))`` with ``lower_bound = ceil((n_free − k) / k)``.
+   A finished environment has ``done[b]`` set and is frozen (state, clouds and random stream untouched,
+   rewards 0, flags False) until ``reset(env_ids=...)``.
+
+Start cells: ``fleet.start`` when given; else with ``fleet.launch_lonlat`` every drone starts on the free
+cell whose centre is nearest to the launch point (drones then share that cell; ties go to the first cell in
+row-major order); else drone ``i`` starts on free cell number ``floor(i · n_free / k)`` in row-major order
+(north-west first), which spreads the fleet evenly over the field.
+
+Reward terms are reported per drone in ``StepResult.terms`` under ``new_cell``, ``collision``, ``revisit``,
+``step``, ``drone_collision`` and ``shaping`` (always 0 here: guidance shaping is added by the environment
+facades, which know the guidance path); ``rewards`` is their sum.
+
+Randomness: environment ``b`` draws only from its own generator ``np.random.default_rng(seed)`` made at
+``reset(seeds=[..., seed, ...])``; a ``None`` seed continues the stream. The same seed and actions give the
+same trajectory whatever the batch size and the other environments (see :mod:`farmcover.sim.rng`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from farmcover.config import CloudsSection, Scenario, coerce_scenario, lower_bound_steps
+from farmcover.errors import ScenarioError
+from farmcover.field.grid import FieldGrid
+from farmcover.sim.clouds import CloudModel, GridClouds, NoClouds, StaticClouds
+from farmcover.sim.kernels import reset_drones, step_drones
+from farmcover.sim.rng import BatchRng
+
+#: reward terms, in the order of the kernel's term axis (``shaping`` is appended, always 0 in the core)
+TERM_NAMES = ("new_cell", "collision", "revisit", "step", "drone_collision", "shaping")
+#: battery of a drone without ``fleet.battery_s`` (never runs out in practice)
+NO_BATTERY = np.iinfo(np.int64).max // 4
+
+
+@dataclass
+class StepResult:
+    """What one :meth:`Sim.step` returns (fresh arrays every step).
+
+    Attributes:
+        rewards: ``float32[B, k]`` sum of the reward terms.
+        terminated: ``bool[B]`` every free cell covered at this step.
+        truncated: ``bool[B]`` max_steps reached or all batteries empty at this step, and not terminated.
+        terms: reward term name → ``float32[B, k]``.
+        new_cells: ``int64[B, k]`` cells newly covered by each drone at this step (0 or 1).
+        collided: ``bool[B, k]`` the drone's move was refused (boundary, blocked, shadow or drone).
+    """
+
+    rewards: NDArray[np.float32]
+    terminated: NDArray[np.bool_]
+    truncated: NDArray[np.bool_]
+    terms: dict[str, NDArray[np.float32]]
+    new_cells: NDArray[np.int64]
+    collided: NDArray[np.bool_]
+
+
+def make_cloud_model(
+    cfg: CloudsSection, grid: FieldGrid, batch_size: int, shadow: NDArray[np.bool_], scenario: Scenario
+) -> CloudModel:
+    """The cloud model named by ``cfg.model``."""
+    if cfg.model == "none":
+        return NoClouds(cfg, grid, batch_size, shadow)
+    if cfg.model == "static":
+        return StaticClouds(cfg, grid, batch_size, shadow, scenario)
+    if cfg.model == "grid":
+        return GridClouds(cfg, grid, batch_size, shadow)
+    from farmcover.sim.wind import WindClouds
+
+    return WindClouds(cfg, grid, batch_size, shadow, speed_mps=scenario.fleet.speed_mps)
+
+
+class Sim:
+    """B independent copies of one scenario, stepped together.
+
+    Args:
+        scenario: a Scenario, a scenario file path, or None (``scenarios/two_drones.yaml``).
+        batch_size: number of environments B.
+        grid: the field grid; ``build_grid(scenario)`` when omitted.
+        clouds: a CloudsSection replacing ``scenario.clouds`` (curriculum stages).
+
+    Call :meth:`reset` before the first :meth:`step`. State arrays are documented in the module docstring of
+    the package and must be treated as read-only outside the core.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario | str | Path | None,
+        batch_size: int = 1,
+        grid: FieldGrid | None = None,
+        clouds: CloudsSection | None = None,
+    ) -> None:
+        scenario = coerce_scenario(scenario)
+        if batch_size < 1:
+            raise ValueError(f"batch_size must be at least 1 (got {batch_size})")
+        if grid is None:
+            from farmcover.field import build_grid
+
+            grid = build_grid(scenario)
+        self.scenario = scenario
+        self.grid = grid
+        self.clouds_cfg = clouds if clouds is not None else scenario.clouds
+        self.free = grid.free
+        self.H, self.W = grid.shape
+        self.k = int(scenario.fleet.count)
+        self.B = int(batch_size)
+        self.n_free = int(grid.n_free)
+        if self.n_free == 0:
+            raise ScenarioError(f"field {grid.name}: the grid has no free cell to cover")
+        self.lower_bound = lower_bound_steps(self.n_free, self.k)
+        ep = scenario.episode
+        if ep.max_steps is not None:
+            self.max_steps = int(ep.max_steps)
+        else:
+            self.max_steps = max(50, math.ceil(ep.max_steps_factor * self.lower_bound))
+        fleet = scenario.fleet
+        if fleet.battery_s is not None:
+            self.battery_steps = math.floor(fleet.battery_s * fleet.speed_mps / grid.cell_size_m + 1e-9)
+            if self.battery_steps < 1:
+                raise ScenarioError(
+                    f"fleet.battery_s: {fleet.battery_s} s is less than one step "
+                    f"({grid.cell_size_m / fleet.speed_mps:.3g} s at {fleet.speed_mps} m/s)"
+                )
+        else:
+            self.battery_steps = int(NO_BATTERY)
+        self.starts = self._start_cells()
+        rw = scenario.rewards
+        self._weights = np.array(
+            [rw.new_cell, rw.collision, rw.revisit, rw.step, rw.drone_collision], dtype=np.float64
+        )
+
+        B, H, W, k = self.B, self.H, self.W, self.k
+        self.pos = np.zeros((B, k, 2), dtype=np.int64)
+        self.pos[:] = self.starts
+        self.covered = np.zeros((B, H, W), dtype=bool)
+        self.visits = np.zeros((B, H, W), dtype=np.int32)
+        self.shadow = np.zeros((B, H, W), dtype=bool)
+        self.t = np.zeros(B, dtype=np.int64)
+        self.battery = np.full((B, k), self.battery_steps, dtype=np.int64)
+        self.done = np.ones(B, dtype=bool)
+        self.n_covered = np.zeros(B, dtype=np.int64)
+        self.collisions = np.zeros((B, k), dtype=np.int64)
+        self.shadow_hits = np.zeros((B, k), dtype=np.int64)
+        self.revisits = np.zeros((B, k), dtype=np.int64)
+        self.drone_collisions = np.zeros((B, k), dtype=np.int64)
+
+        self.clouds = make_cloud_model(self.clouds_cfg, grid, B, self.shadow, scenario)
+        if isinstance(self.clouds, GridClouds):
+            self.clouds.set_starts(self.starts)
+        need = max(self.clouds.rng_step, self.clouds.rng_reset, 1)
+        self.rng = BatchRng(B, block=max(4096, 4 * need))
+        self._all = np.arange(B, dtype=np.int64)
+        self._was_reset = False
+
+    # ------------------------------------------------------------------ set-up
+    def _start_cells(self) -> NDArray[np.int64]:
+        fleet = self.scenario.fleet
+        k = self.k
+        free = self.free
+        if fleet.start is not None:
+            starts = np.asarray(fleet.start, dtype=np.int64).reshape(k, 2)
+            for r, c in starts.tolist():
+                if not (0 <= r < self.H and 0 <= c < self.W) or not free[r, c]:
+                    raise ScenarioError(
+                        f"fleet.start: cell [{r}, {c}] is not a free cell of the {self.H}×{self.W} "
+                        f"field {self.grid.name}"
+                    )
+            return starts
+        cells = np.argwhere(free).astype(np.int64)  # row-major order
+        if fleet.launch_lonlat is not None:
+            if self.grid.crs is None:
+                raise ScenarioError(
+                    "fleet.launch_lonlat: the field has no geographic reference; give the inline grid an "
+                    "'origin_lonlat' or use fleet.start"
+                )
+            x, y = self.grid.lonlat_to_xy(*fleet.launch_lonlat)
+            cx, cy = self.grid.cell_to_xy(cells[:, 0], cells[:, 1])
+            nearest = int(np.argmin((cx - float(x)) ** 2 + (cy - float(y)) ** 2))
+            return np.repeat(cells[nearest : nearest + 1], k, axis=0)
+        if k > len(cells):
+            raise ScenarioError(
+                f"fleet.count: {k} drones need {k} distinct start cells, the field {self.grid.name} has "
+                f"{len(cells)} free cells"
+            )
+        idx = (np.arange(k) * len(cells)) // k
+        return cells[idx].copy()
+
+    # ------------------------------------------------------------------ episode control
+    def reset(
+        self,
+        seeds: Sequence[int | None] | NDArray[Any] | None = None,
+        env_ids: Sequence[int] | NDArray[Any] | None = None,
+    ) -> None:
+        """Start new episodes in ``env_ids`` (all when None).
+
+        Args:
+            seeds: one seed per reset environment (aligned with ``env_ids``); ``None`` entries, or
+                ``seeds=None``, continue each environment's random stream.
+            env_ids: indices of the environments to reset.
+        """
+        ids = self._all if env_ids is None else np.asarray(env_ids, dtype=np.int64).reshape(-1)
+        if ids.size and (ids.min() < 0 or ids.max() >= self.B):
+            raise IndexError(f"env_ids must lie in 0..{self.B - 1}")
+        if seeds is not None:
+            seed_list = list(seeds)
+            if len(seed_list) != len(ids):
+                raise ValueError(f"reset got {len(seed_list)} seeds for {len(ids)} environments")
+            for b, s in zip(ids.tolist(), seed_list, strict=True):
+                self.rng.seed(b, None if s is None else int(s))
+        else:
+            for b in ids.tolist():
+                self.rng.seed(b, None)
+        self.rng.ensure(ids, max(self.clouds.rng_reset, 1))
+        self.clouds.reset(ids, self.rng, self.starts)
+        reset_drones(
+            ids, self.starts, self.pos, self.covered, self.visits, self.shadow, self.battery,
+            self.battery_steps, self.t, self.n_covered, self.collisions, self.shadow_hits, self.revisits,
+            self.drone_collisions, self.done,
+        )  # fmt: skip
+        self._was_reset = True
+
+    def step(self, actions: NDArray[Any] | Sequence[Sequence[int]]) -> StepResult:
+        """Advance every environment that is not done by one step with ``actions[B, k]``."""
+        if not self._was_reset:
+            raise RuntimeError("call Sim.reset() before Sim.step()")
+        acts = np.asarray(actions)
+        if acts.shape != (self.B, self.k):
+            raise ValueError(f"actions must have shape ({self.B}, {self.k}), got {acts.shape}")
+        if acts.dtype != np.int64:
+            acts = acts.astype(np.int64)
+        if acts.size and (acts.min() < 0 or acts.max() > 4):
+            raise ValueError("actions must lie in 0..4 (UP, DOWN, LEFT, RIGHT, STAY)")
+        B, k = self.B, self.k
+        ids = np.flatnonzero(~self.done)
+        terms = np.zeros((B, k, 5), dtype=np.float32)
+        new_cells = np.zeros((B, k), dtype=np.int64)
+        collided = np.zeros((B, k), dtype=bool)
+        terminated = np.zeros(B, dtype=bool)
+        truncated = np.zeros(B, dtype=bool)
+        if ids.size:
+            if self.clouds.rng_step:
+                self.rng.ensure(ids, self.clouds.rng_step)
+            self.clouds.advance(ids, self.t, self.rng)
+            step_drones(
+                ids, acts, self.pos, self.covered, self.visits, self.shadow, self.free, self.battery, self.t,
+                self.n_covered, self.n_free, self.max_steps, self.collisions, self.shadow_hits, self.revisits,
+                self.drone_collisions, self._weights, terms, new_cells, collided, terminated, truncated,
+                self.done,
+            )  # fmt: skip
+        term_dict = {name: terms[:, :, j] for j, name in enumerate(TERM_NAMES[:5])}
+        term_dict["shaping"] = np.zeros((B, k), dtype=np.float32)
+        return StepResult(
+            rewards=terms.sum(axis=2, dtype=np.float32),
+            terminated=terminated,
+            truncated=truncated,
+            terms=term_dict,
+            new_cells=new_cells,
+            collided=collided,
+        )
+
+    # ------------------------------------------------------------------ forecast
+    def shadow_forecast(self, steps: int) -> NDArray[np.float32]:
+        """``float32[B, steps, H, W]``: probability that each cell is shadowed at ``t+1 … t+steps``.
+
+        Exact (0/1) for ``none``, ``static`` and ``wind`` (within ``clouds.forecast_horizon`` steps), the mean
+        cloud path for ``stochastic``, the random walk's marginal for ``grid`` (first step exact).
+        """
+        steps = int(steps)
+        if steps < 0:
+            raise ValueError(f"steps must be non-negative (got {steps})")
+        return self.clouds.shadow_forecast(steps, self.t)
+
+    def time_available(self, horizon: int | None = None) -> NDArray[np.int32]:
+        """``int32[B, H, W]``: steps from now until each cell is next shadowed.
+
+        0 where shadowed now, ``horizon`` (default ``clouds.forecast_horizon``) where not shadowed within
+        ``horizon − 1`` steps; the expected value (floored) for the probabilistic models.
+        """
+        h = int(self.clouds_cfg.forecast_horizon if horizon is None else horizon)
+        if h < 1:
+            raise ValueError(f"horizon must be at least 1 (got {h})")
+        return self.clouds.time_available(h, self.t)
+
+    # ------------------------------------------------------------------ summaries
+    @property
+    def coverage(self) -> NDArray[np.float64]:
+        """``float64[B]``: fraction of the free cells covered."""
+        return self.n_covered / self.n_free

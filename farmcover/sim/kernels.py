@@ -1,0 +1,162 @@
+"""Numba kernels of the drone step and reset (sequential per drone, batched over environments).
+
+The step of one environment, for drones ``i = 0 … k−1`` in index order (see :mod:`farmcover.sim.core` for
+the full rule set):
+
+1. A drone whose battery is empty is landed: it keeps its cell, ignores its action and gets no reward.
+2. ``STAY`` keeps the cell. A move whose target lies outside the grid, on a cell that is not free, or on a
+   cell shadowed *after this step's cloud move* leaves the drone in place and counts a collision
+   (a shadowed target also counts a shadow hit). A move onto a cell occupied by another drone (an earlier
+   drone's new cell or a later drone's current cell) leaves it in place and counts a drone collision.
+3. A successful move onto a cell entered ``W`` times before adds ``revisit · W`` (``W ≥ 1``), then the
+   cell's visit count grows by one.
+4. The drone's cell, if not shadowed now and not yet covered, becomes covered (``new_cell``; with shared
+   cells the lower-index drone gets the credit).
+5. Every flying drone pays ``step`` and uses one step of battery.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+_DR = np.array([-1, 1, 0, 0, 0], dtype=np.int64)
+_DC = np.array([0, 0, -1, 1, 0], dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def step_drones(
+    ids: NDArray[np.int64],
+    actions: NDArray[np.int64],
+    pos: NDArray[np.int64],
+    covered: NDArray[np.bool_],
+    visits: NDArray[np.int32],
+    shadow: NDArray[np.bool_],
+    free: NDArray[np.bool_],
+    battery: NDArray[np.int64],
+    t: NDArray[np.int64],
+    n_covered: NDArray[np.int64],
+    n_free: int,
+    max_steps: int,
+    collisions: NDArray[np.int64],
+    shadow_hits: NDArray[np.int64],
+    revisits: NDArray[np.int64],
+    drone_collisions: NDArray[np.int64],
+    weights: NDArray[np.float64],
+    terms: NDArray[np.float32],
+    new_cells: NDArray[np.int64],
+    collided: NDArray[np.bool_],
+    terminated: NDArray[np.bool_],
+    truncated: NDArray[np.bool_],
+    done: NDArray[np.bool_],
+) -> None:
+    """One step of the drones of environments ``ids``; ``terms[b, i, j]`` gets reward term j.
+
+    ``weights`` = (new_cell, collision, revisit, step, drone_collision); term order is the same.
+    """
+    H, W = free.shape
+    k = actions.shape[1]
+    w_new, w_col, w_rev, w_step, w_dcol = weights[0], weights[1], weights[2], weights[3], weights[4]
+    for n in range(ids.shape[0]):
+        b = ids[n]
+        for i in range(k):
+            if battery[b, i] <= 0:
+                continue
+            a = actions[b, i]
+            r = pos[b, i, 0]
+            c = pos[b, i, 1]
+            if a != 4:
+                nr = r + _DR[a]
+                nc = c + _DC[a]
+                if nr < 0 or nr >= H or nc < 0 or nc >= W or not free[nr, nc]:
+                    collisions[b, i] += 1
+                    collided[b, i] = True
+                    terms[b, i, 1] += w_col
+                elif shadow[b, nr, nc]:
+                    collisions[b, i] += 1
+                    shadow_hits[b, i] += 1
+                    collided[b, i] = True
+                    terms[b, i, 1] += w_col
+                else:
+                    occupied = False
+                    for j in range(k):
+                        if j != i and pos[b, j, 0] == nr and pos[b, j, 1] == nc:
+                            occupied = True
+                            break
+                    if occupied:
+                        drone_collisions[b, i] += 1
+                        collided[b, i] = True
+                        terms[b, i, 4] += w_dcol
+                    else:
+                        before = visits[b, nr, nc]
+                        if before > 0:
+                            revisits[b, i] += 1
+                            terms[b, i, 2] += w_rev * before
+                        visits[b, nr, nc] = before + 1
+                        pos[b, i, 0] = nr
+                        pos[b, i, 1] = nc
+                        r = nr
+                        c = nc
+            if not shadow[b, r, c] and not covered[b, r, c]:
+                covered[b, r, c] = True
+                n_covered[b] += 1
+                new_cells[b, i] = 1
+                terms[b, i, 0] += w_new
+            terms[b, i, 3] += w_step
+            battery[b, i] -= 1
+        t[b] += 1
+        flying = False
+        for i in range(k):
+            if battery[b, i] > 0:
+                flying = True
+                break
+        if n_covered[b] >= n_free:
+            terminated[b] = True
+            done[b] = True
+        elif t[b] >= max_steps or not flying:
+            truncated[b] = True
+            done[b] = True
+
+
+@numba.njit(cache=True)
+def reset_drones(
+    ids: NDArray[np.int64],
+    starts: NDArray[np.int64],
+    pos: NDArray[np.int64],
+    covered: NDArray[np.bool_],
+    visits: NDArray[np.int32],
+    shadow: NDArray[np.bool_],
+    battery: NDArray[np.int64],
+    battery_steps: int,
+    t: NDArray[np.int64],
+    n_covered: NDArray[np.int64],
+    collisions: NDArray[np.int64],
+    shadow_hits: NDArray[np.int64],
+    revisits: NDArray[np.int64],
+    drone_collisions: NDArray[np.int64],
+    done: NDArray[np.bool_],
+) -> None:
+    """Drones back on their start cells (shadow of the new episode already computed), counters cleared."""
+    k = starts.shape[0]
+    for n in range(ids.shape[0]):
+        b = ids[n]
+        covered[b] = False
+        visits[b] = 0
+        t[b] = 0
+        n_covered[b] = 0
+        done[b] = False
+        for i in range(k):
+            r = starts[i, 0]
+            c = starts[i, 1]
+            pos[b, i, 0] = r
+            pos[b, i, 1] = c
+            battery[b, i] = battery_steps
+            collisions[b, i] = 0
+            shadow_hits[b, i] = 0
+            revisits[b, i] = 0
+            drone_collisions[b, i] = 0
+            visits[b, r, c] += 1
+            if not shadow[b, r, c] and not covered[b, r, c]:
+                covered[b, r, c] = True
+                n_covered[b] += 1
