@@ -634,7 +634,7 @@ def run(
             "citation": "Macke et al. 2017, ACP 17, 4887, doi:10.5194/acp-17-4887-2017",
         },
         "clear_sky": {
-            "model": "Haurwitz (1945), Almanac low-precision solar position, scaled to the array's direct-sun level",
+            "model": "Haurwitz (1945) at the Almanac low-precision sun position, scaled to direct sun",
             "zenith_deg_start": round(float(csi.zenith_deg[0]), 3),
             "zenith_deg_end": round(float(csi.zenith_deg[-1]), 3),
             "ghi_clear_start": round(float(csi.ghi_clear[0]), 1),

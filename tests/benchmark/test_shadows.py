@@ -1,4 +1,4 @@
-"""Shadow benchmark: run lengths on hand-made series, the clear-sky model, and the pipeline on the real data."""
+"""Shadow benchmark: run lengths on hand-made series, the clear-sky model, the pipeline on real data."""
 
 from __future__ import annotations
 
@@ -79,7 +79,8 @@ def test_threshold_on_synthetic_series() -> None:
 
 
 def test_haurwitz_hand_values() -> None:
-    # 1098 · exp(−0.059) = 1035.10 at the zenith; 1098 · 0.5 · exp(−0.118) = 487.90 at 60°; 0 below the horizon
+    # 1098 · exp(−0.059) = 1035.10 at the zenith; 1098 · 0.5 · exp(−0.118) = 487.90 at 60°;
+    # 0 below the horizon
     got = shadows.haurwitz_ghi([0.0, 60.0, 90.0, 120.0])
     assert got[0] == pytest.approx(1035.10, abs=0.05)
     assert got[1] == pytest.approx(487.90, abs=0.05)
@@ -87,8 +88,9 @@ def test_haurwitz_hand_values() -> None:
 
 
 def test_solar_zenith_melpitz_noon() -> None:
-    # Melpitz 51.526 N, 12.927 E on 2013-09-08. Declination ≈ +5.5° (equinox on 22 September, ~0.39°/day), so the
-    # noon zenith is ≈ 51.53 − 5.5 ≈ 46.0°. Solar noon ≈ 12:00 − 4 min·12.93 − EoT (≈ +2 min) ≈ 11:06 UTC.
+    # Melpitz 51.526 N, 12.927 E on 2013-09-08. Declination ≈ +5.5° (equinox on 22 September,
+    # ~0.39°/day), so the noon zenith is ≈ 51.53 − 5.5 ≈ 46.0°.
+    # Solar noon ≈ 12:00 − 4 min·12.93 − EoT (≈ +2 min) ≈ 11:06 UTC.
     times = np.arange(np.datetime64("2013-09-08T00:00:00"), np.datetime64("2013-09-09T00:00:00"), 60)
     zen = shadows.solar_zenith_deg(times, 51.526, 12.927)
     noon = int(np.argmin(zen))
@@ -108,15 +110,18 @@ def test_solar_zenith_equinox_equator() -> None:
 
 
 def test_clear_sky_for_the_melpitz_hour() -> None:
-    # hand: at 09:15 UTC the zenith is ≈ 51°, Haurwitz ≈ 1098 · 0.629 · exp(−0.094) ≈ 629 W/m²; at 10:15 ≈ 46.7°,
-    # ≈ 690 W/m²
+    # hand: declination 5.54°, solar noon 11:06 UTC. At 09:15 the hour angle is −27.75°:
+    # cos z = sin 51.526·sin 5.54 + cos 51.526·cos 5.54·cos 27.75 = 0.0756 + 0.5478 = 0.6234 → z = 51.43°,
+    # Haurwitz 1098 · 0.6234 · exp(−0.059/0.6234) = 622.7 W/m².
+    # At 10:15 (−12.75°): cos z = 0.6793 → z = 47.21°,
+    # 683.8 W/m².
     times = np.array(["2013-09-08T09:15:00", "2013-09-08T10:15:00"], dtype="datetime64[s]")
     zen = shadows.solar_zenith_deg(times, 51.526, 12.927)
-    assert zen[0] == pytest.approx(51.0, abs=0.5)
-    assert zen[1] == pytest.approx(46.7, abs=0.5)
+    assert zen[0] == pytest.approx(51.43, abs=0.1)
+    assert zen[1] == pytest.approx(47.21, abs=0.1)
     ghi = shadows.haurwitz_ghi(zen)
-    assert 600 < ghi[0] < 660
-    assert 660 < ghi[1] < 720
+    assert ghi[0] == pytest.approx(622.7, abs=2.0)
+    assert ghi[1] == pytest.approx(683.8, abs=2.0)
 
 
 def test_fit_clear_sky_scale_finds_the_sunlit_mode() -> None:
