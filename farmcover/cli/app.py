@@ -39,6 +39,7 @@ def _register() -> None:
     from farmcover.cli import validate
 
     validate.register(app)
+    __import__("farmcover.cli.field_cmd", fromlist=["register"]).register(app)
     from farmcover.cli import train
 
     train.register(app)

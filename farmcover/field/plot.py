@@ -1,0 +1,63 @@
+"""A picture of an imported field: free and blocked cells, the outline and holes, grid lines."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from farmcover.errors import FarmcoverError
+from farmcover.field.grid import FieldGrid
+
+
+def save_field_png(grid: FieldGrid, path: str | Path, *, dpi: int = 120) -> Path:
+    """Draw ``grid`` (cells, field outline, holes, and grid lines when they are few) to a PNG, atomically."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import shapely
+
+    out = Path(path)
+    if not out.parent.is_dir():
+        raise FarmcoverError(f"{out}: folder {out.parent} does not exist")
+    rows, cols = grid.shape
+    s = grid.cell_size_m
+    x0, y0 = grid.x0_m, grid.y0_m
+    img = np.zeros((rows, cols, 4), dtype=np.float32)
+    img[grid.free] = (0.55, 0.80, 0.45, 1.0)
+    img[grid.blocked] = (0.55, 0.55, 0.55, 1.0)
+    fig, ax = plt.subplots(figsize=(7, 7 * max(rows, 1) / max(cols, 1) if cols >= rows else 7))
+    try:
+        extent = (x0, x0 + cols * s, y0 - rows * s, y0)
+        ax.imshow(img, extent=extent, origin="upper", interpolation="nearest")
+        if max(rows, cols) <= 200:
+            ax.vlines(x0 + np.arange(cols + 1) * s, extent[2], extent[3], colors="0.85", linewidths=0.3)
+            ax.hlines(y0 - np.arange(rows + 1) * s, extent[0], extent[1], colors="0.85", linewidths=0.3)
+        geom: Any = grid.outline_m()
+        for poly in shapely.get_parts(geom):
+            if poly.geom_type != "Polygon":
+                continue
+            xs, ys = poly.exterior.xy
+            ax.plot(xs, ys, color="darkgreen", linewidth=1.2)
+            for hole in poly.interiors:
+                hx, hy = hole.xy
+                ax.plot(hx, hy, color="firebrick", linewidth=1.0)
+        ax.set_aspect("equal")
+        ax.set_title(f"{grid.name}: {grid.describe()}", fontsize=9)
+        ax.set_xlabel(f"x (m, {grid.crs})" if grid.crs else "x (m)")
+        ax.set_ylabel("y (m)")
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".png", dir=out.parent)
+        os.close(fd)
+        try:
+            fig.savefig(tmp, dpi=dpi, format="png")
+            os.replace(tmp, out)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    finally:
+        plt.close(fig)
+    return out
