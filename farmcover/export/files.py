@@ -81,7 +81,8 @@ def target(out_dir: Path, file_name: str) -> Path:
     if file_name != Path(file_name).name or file_name in {"", ".", ".."} or _UNSAFE.search(file_name):
         raise ExportError(f"{file_name!r}: not a safe file name for the output folder")
     path = out_dir / file_name
-    if path.resolve().parent != out_dir.resolve():
+    # not path.resolve(): an existing symlink of that name is replaced by os.replace, never followed
+    if (out_dir.resolve() / file_name).parent != out_dir.resolve():
         raise ExportError(f"{file_name!r}: would be written outside {out_dir}")
     return path
 
