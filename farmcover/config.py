@@ -184,7 +184,6 @@ class CloudsSection(StrictModel):
     count: Annotated[int, Field(ge=0, le=10_000)] = 3
     #: ``grid``: obstacles move once every this many drone steps (2 = half the drone speed)
     move_every: Annotated[int, Field(ge=1)] = 2
-    #: ``grid``: a move that would leave the field or hit another obstacle is dropped (stays) when true
     #: ``wind``/``stochastic``: wind speed at cloud height
     wind_speed_mps: Annotated[float, Field(ge=0, le=100)] = 10.0
     #: direction the wind blows FROM, degrees clockwise from north (270 = westerly)
@@ -195,8 +194,11 @@ class CloudsSection(StrictModel):
     radius_m: tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]] = (300.0, 1500.0)
     #: ratio of minor to major axis range
     aspect: tuple[Annotated[float, Field(gt=0, le=1)], Annotated[float, Field(gt=0, le=1)]] = (0.5, 1.0)
-    #: ``stochastic``: standard deviation of the random velocity drift, m/s per sqrt(s)
+    #: ``stochastic``: standard deviation of each cloud's random velocity drift around the wind, m/s
+    #: (an Ornstein–Uhlenbeck process; its mean is 0)
     drift_mps: Annotated[float, Field(ge=0)] = 1.0
+    #: ``stochastic``: correlation time of the drift in seconds
+    drift_tau_s: Annotated[float, Field(gt=0)] = 30.0
     #: steps of shadow forecast made available to observations and planners
     forecast_horizon: Annotated[int, Field(ge=1, le=10_000)] = 64
 

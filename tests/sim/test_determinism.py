@@ -12,6 +12,20 @@ from farmcover.sim import Sim
 
 MODELS: list[dict[str, Any]] = [
     {"model": "grid", "count": 4, "move_every": 2},
+    {
+        "model": "wind",
+        "wind_speed_mps": 6,
+        "wind_from_deg": 300,
+        "shadow_fraction": 0.3,
+        "radius_m": [20, 50],
+    },
+    {
+        "model": "stochastic",
+        "wind_speed_mps": 6,
+        "shadow_fraction": 0.3,
+        "radius_m": [20, 50],
+        "drift_mps": 2,
+    },
 ]
 
 

@@ -1,0 +1,441 @@
+"""Ellipse cloud shadows moved by the wind: the ``wind`` and ``stochastic`` models.
+
+Units and frames. Configuration is in metres, m/s, seconds and degrees; inside, clouds live in the *cell
+frame*: ``x`` = column coordinate (east), ``y`` = row coordinate (south), one unit = one cell, cell
+``[r, c]`` has its centre at ``(c + 0.5, r + 0.5)``. One step lasts ``cell_size_m / speed_mps`` seconds
+(the time a drone needs to cross one cell), so a wind of ``w`` m/s moves a cloud by ``w / speed_mps`` cells
+per step. ``wind_from_deg`` is meteorological: the direction the wind blows *from*, clockwise from north
+(270 = a westerly, clouds move east).
+
+Shadows. A cloud's shadow is an ellipse (centre, semi-major axis ``a``, semi-minor axis ``b``, heading of
+the major axis). A cell is shadowed when its centre lies inside (or on) any ellipse. Each ellipse is only
+tested on the cells of its bounding box (half-widths ``sqrt(a²cos²θ + b²sin²θ)`` and
+``sqrt(a²sin²θ + b²cos²θ)``), never on the whole grid.
+
+Sizes. ``a`` is uniform in ``radius_m`` and ``b = a · aspect`` with ``aspect`` uniform in ``aspect``; the
+heading is uniform. When the field is smaller than the clouds — the largest radius exceeds half the
+field's longer side ``L`` — both radius bounds are multiplied by ``(L / 2) / radius_max`` (kept in
+``radius_scale``), so a small field sees several shadows instead of all-or-nothing.
+
+Spawning. Clouds live in a rectangle aligned with the wind: the field's extent widened by the largest
+radius on every side, and extended upwind by ``(forecast_horizon + 1)`` steps of wind travel. Shadow
+centres form a Poisson process of density ``λ = −ln(1 − shadow_fraction) / E[π a b]`` per cell², so every
+point is shadowed with probability ``shadow_fraction`` on average. At reset the whole rectangle is filled
+(Poisson count, uniform positions); at every step, after the clouds move, the band of one step's travel
+at the upwind edge is refilled with Poisson(``λ · width · |v|``) new clouds, and clouds past the downwind
+edge are dropped. Because every cloud that can reach the field within ``forecast_horizon`` steps already
+exists, the ``wind`` forecast is exact: :meth:`WindClouds.shadow_forecast` and
+:meth:`WindClouds.time_available` move today's clouds forward analytically (centre = spawn point +
+age × velocity, the same expression the step uses, so forecasts match the future shadow bit for bit) and
+draw no random number. Beyond ``forecast_horizon`` steps clouds not yet spawned are missing. The cloud
+capacity per environment is ``ceil(μ + 6√μ + 8)`` for a mean count ``μ``; spawns beyond it are dropped.
+
+``stochastic``. Each cloud's velocity is the wind plus its own drift ``d``, an Ornstein–Uhlenbeck process
+with stationary standard deviation ``drift_mps`` per axis and correlation time ``drift_tau_s``: per step
+``d ← ρ d + σ √(1 − ρ²) ε`` with ``ρ = exp(−step_s / drift_tau_s)`` and ``ε`` standard normal, the new drift
+applied before the move; new clouds draw ``d`` from the stationary law. Clouds leaving the rectangle on
+any side are dropped. The forecast is the *mean path*: the drift's conditional mean decays as ``ρ^s d``, so
+the expected centre ``s`` steps ahead is ``centre + s·wind + d·ρ(1 − ρ^s)/(1 − ρ)``; the forecast gives the
+0/1 shadow of the ellipses at their expected centres (an expectation of the cloud positions, not a
+probability of shadow).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from farmcover.config import CloudsSection
+from farmcover.field.grid import FieldGrid
+from farmcover.sim.clouds import CloudModel
+from farmcover.sim.rng import BatchRng, next_normal_pair, next_uniform, poisson_from_uniform
+
+# parameter vector layout (one float64 array passed to every kernel)
+_VX, _VY, _UX, _UY, _SLO, _SHI, _QLO, _QHI, _R, _RMIN, _RMAX, _AMIN, _AMAX = range(13)
+_MUPOP, _MUSPAWN, _SPEED, _RHO, _SIGE, _SIG, _STOCH = range(13, 20)
+
+
+class WindClouds(CloudModel):
+    """``wind`` and ``stochastic`` ellipse shadows (see the module docstring).
+
+    Attributes:
+        x0, y0, age, ox, oy: centre at spawn (cell frame), steps since spawn, accumulated drift offset;
+            the centre now is ``(x0 + age·vx + ox, y0 + age·vy + oy)``. ``float64[B, C]``.
+        a, b: semi-axes in cells; ``ct``, ``st``: cosine and sine of the major axis angle in the cell frame.
+        dvx, dvy: drift velocity in cells/step (``stochastic``). ``alive``: ``bool[B, C]``.
+        velocity: wind in cells/step ``(vx, vy)``; ``step_s``: seconds per step.
+    """
+
+    def __init__(
+        self,
+        cfg: CloudsSection,
+        grid: FieldGrid,
+        batch_size: int,
+        shadow: NDArray[np.bool_],
+        speed_mps: float,
+    ) -> None:
+        super().__init__(cfg, grid, batch_size, shadow)
+        self.stochastic = cfg.model == "stochastic"
+        self.exact = not self.stochastic
+        s_m = grid.cell_size_m
+        self.step_s = s_m / speed_mps
+        to = math.radians(cfg.wind_from_deg + 180.0)
+        vx = cfg.wind_speed_mps * math.sin(to) / speed_mps
+        vy = -cfg.wind_speed_mps * math.cos(to) / speed_mps
+        self.velocity = (vx, vy)
+        rmin, rmax = cfg.radius_m[0] / s_m, cfg.radius_m[1] / s_m
+        half = max(self.H, self.W) / 2.0
+        self.radius_scale = min(1.0, half / rmax)
+        rmin, rmax = rmin * self.radius_scale, rmax * self.radius_scale
+        amin, amax = cfg.aspect
+        ea2 = rmin * rmin if rmax - rmin < 1e-12 else (rmax**3 - rmin**3) / (3.0 * (rmax - rmin))
+        mean_area = math.pi * ea2 * 0.5 * (amin + amax)
+        lam = -math.log(1.0 - cfg.shadow_fraction) / mean_area
+        speed = math.hypot(vx, vy)
+        ux, uy = (vx / speed, vy / speed) if speed > 0 else (1.0, 0.0)
+        corners = np.array([[0, 0], [self.W, 0], [0, self.H], [self.W, self.H]], dtype=np.float64)
+        s_c = corners[:, 0] * ux + corners[:, 1] * uy
+        q_c = corners[:, 0] * -uy + corners[:, 1] * ux
+        s_lo = s_c.min() - rmax - (cfg.forecast_horizon + 1) * speed
+        s_hi = s_c.max() + rmax
+        q_lo, q_hi = q_c.min() - rmax, q_c.max() + rmax
+        mu_pop = lam * (s_hi - s_lo) * (q_hi - q_lo)
+        mu_spawn = lam * (q_hi - q_lo) * speed
+        sig = cfg.drift_mps / speed_mps
+        rho = math.exp(-self.step_s / cfg.drift_tau_s)
+        self.params = np.array(
+            [
+                vx, vy, ux, uy, s_lo, s_hi, q_lo, q_hi, rmax, rmin, rmax, amin, amax,
+                mu_pop, mu_spawn, speed, rho, sig * math.sqrt(1.0 - rho * rho), sig, float(self.stochastic),
+            ],
+            dtype=np.float64,
+        )  # fmt: skip
+        self.mean_clouds = mu_pop
+        C = math.ceil(mu_pop + 6.0 * math.sqrt(mu_pop) + 8.0)
+        self.capacity = C
+        per_spawn = 7 if self.stochastic else 5
+        self.rng_step = 1 + per_spawn * C + (2 * C if self.stochastic else 0)
+        self.rng_reset = 1 + per_spawn * C
+        shape = (batch_size, C)
+        self.x0 = np.zeros(shape)
+        self.y0 = np.zeros(shape)
+        self.age = np.zeros(shape)
+        self.ox = np.zeros(shape)
+        self.oy = np.zeros(shape)
+        self.dvx = np.zeros(shape)
+        self.dvy = np.zeros(shape)
+        self.a = np.ones(shape)
+        self.b = np.ones(shape)
+        self.ct = np.ones(shape)
+        self.st = np.zeros(shape)
+        self.alive = np.zeros(shape, dtype=bool)
+
+    def _state(self) -> tuple[Any, ...]:
+        return (self.x0, self.y0, self.age, self.ox, self.oy, self.dvx, self.dvy,
+                self.a, self.b, self.ct, self.st, self.alive)  # fmt: skip
+
+    # ------------------------------------------------------------------ dynamics
+    def reset(self, ids: NDArray[np.int64], rng: BatchRng, starts: NDArray[np.int64]) -> None:
+        _wind_reset(ids, self.params, *self._state(), rng.buf, rng.pos, self.shadow)  # type: ignore[call-arg]
+
+    def advance(self, ids: NDArray[np.int64], t: NDArray[np.int64], rng: BatchRng) -> None:
+        _wind_advance(ids, self.params, *self._state(), rng.buf, rng.pos, self.shadow)  # type: ignore[call-arg]
+
+    # ------------------------------------------------------------------ forecast
+    def shadow_forecast(self, steps: int, t: NDArray[np.int64]) -> NDArray[np.float32]:
+        out = np.zeros((self.B, steps, self.H, self.W), dtype=bool)
+        if steps > 0:
+            _wind_forecast(self.params, *self._state(), out)  # type: ignore[call-arg]
+        return out.astype(np.float32)
+
+    def time_available(self, horizon: int, t: NDArray[np.int64]) -> NDArray[np.int32]:
+        if self.stochastic:
+            return super().time_available(horizon, t)
+        out = np.full((self.B, self.H, self.W), horizon, dtype=np.int32)
+        _wind_time_available(self.params, *self._state(), int(horizon), out)  # type: ignore[call-arg]
+        return out
+
+    # ------------------------------------------------------------------ metres in and out
+    def set_clouds(
+        self,
+        b: int,
+        x_m: Any,
+        y_m: Any,
+        semi_major_m: Any,
+        semi_minor_m: Any,
+        heading_deg: Any,
+    ) -> None:
+        """Replace the clouds of environment ``b`` (centres in the grid's metres, heading of the major axis
+        in degrees clockwise from north) and recompute its shadow. Drift is set to zero."""
+        x, y, a, bb, h = (np.atleast_1d(np.asarray(v, dtype=np.float64)) for v in
+                          (x_m, y_m, semi_major_m, semi_minor_m, heading_deg))  # fmt: skip
+        n = len(x)
+        if n > self.capacity:
+            raise ValueError(f"{n} clouds exceed the capacity of {self.capacity}")
+        s = self.grid.cell_size_m
+        self.alive[b] = False
+        self.x0[b, :n] = (x - self.grid.x0_m) / s
+        self.y0[b, :n] = (self.grid.y0_m - y) / s
+        self.age[b, :n] = 0.0
+        self.ox[b, :n] = self.oy[b, :n] = self.dvx[b, :n] = self.dvy[b, :n] = 0.0
+        self.a[b, :n] = a / s
+        self.b[b, :n] = bb / s
+        rad = np.radians(h)
+        self.ct[b, :n] = np.sin(rad)
+        self.st[b, :n] = -np.cos(rad)
+        self.alive[b, :n] = True
+        _wind_paint(np.array([b], dtype=np.int64), *self._state(), self.shadow)  # type: ignore[call-arg]
+
+    def clouds_m(self, b: int) -> dict[str, NDArray[np.float64]]:
+        """The live clouds of environment ``b`` in metres: ``x_m, y_m, semi_major_m, semi_minor_m,
+        heading_deg`` (major axis, clockwise from north, in [0, 180))."""
+        m = self.alive[b]
+        s = self.grid.cell_size_m
+        vx, vy = self.velocity
+        cx = self.x0[b, m] + self.age[b, m] * vx + self.ox[b, m]
+        cy = self.y0[b, m] + self.age[b, m] * vy + self.oy[b, m]
+        return {
+            "x_m": self.grid.x0_m + cx * s,
+            "y_m": self.grid.y0_m - cy * s,
+            "semi_major_m": self.a[b, m] * s,
+            "semi_minor_m": self.b[b, m] * s,
+            "heading_deg": np.degrees(np.arctan2(self.ct[b, m], -self.st[b, m])) % 180.0,
+        }
+
+
+# ---------------------------------------------------------------------------------------------- kernels
+
+
+@numba.njit(cache=True, inline="always")
+def _inside(x: float, y: float, px: float, py: float, a: float, bb: float, ct: float, st: float) -> bool:
+    dx = x - px
+    dy = y - py
+    u = dx * ct + dy * st
+    w = dy * ct - dx * st
+    return u * u / (a * a) + w * w / (bb * bb) <= 1.0
+
+
+@numba.njit(cache=True)
+def _paint_ellipse(mask, px, py, a, bb, ct, st):
+    H, W = mask.shape
+    ex = math.sqrt((a * ct) ** 2 + (bb * st) ** 2)
+    ey = math.sqrt((a * st) ** 2 + (bb * ct) ** 2)
+    c0 = max(0, math.ceil(px - ex - 0.5 - 1e-9))
+    c1 = min(W - 1, math.floor(px + ex - 0.5 + 1e-9))
+    r0 = max(0, math.ceil(py - ey - 0.5 - 1e-9))
+    r1 = min(H - 1, math.floor(py + ey - 0.5 + 1e-9))
+    for r in range(r0, r1 + 1):
+        y = r + 0.5
+        for c in range(c0, c1 + 1):
+            if not mask[r, c] and _inside(c + 0.5, y, px, py, a, bb, ct, st):
+                mask[r, c] = True
+
+
+@numba.njit(cache=True)
+def _wind_paint(ids, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, shadow):
+    """Shadow of ``ids`` for clouds set by hand (velocity-free: uses the stored centres)."""
+    for n in range(ids.shape[0]):
+        b = ids[n]
+        shadow[b] = False
+        for c in range(x0.shape[1]):
+            if alive[b, c]:
+                _paint_ellipse(
+                    shadow[b], x0[b, c] + ox[b, c], y0[b, c] + oy[b, c], a[b, c], b_[b, c], ct[b, c], st[b, c]
+                )
+
+
+@numba.njit(cache=True)
+def _spawn(b, s, q, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, buf, pos):
+    ru = next_uniform(buf, pos, b)
+    au = next_uniform(buf, pos, b)
+    hu = next_uniform(buf, pos, b)
+    n1 = 0.0
+    n2 = 0.0
+    if p[_STOCH] > 0.0:
+        n1, n2 = next_normal_pair(buf, pos, b)
+    slot = -1
+    for c in range(alive.shape[1]):
+        if not alive[b, c]:
+            slot = c
+            break
+    if slot < 0:
+        return
+    ux = p[_UX]
+    uy = p[_UY]
+    x0[b, slot] = s * ux - q * uy
+    y0[b, slot] = s * uy + q * ux
+    age[b, slot] = 0.0
+    ox[b, slot] = 0.0
+    oy[b, slot] = 0.0
+    ra = p[_RMIN] + ru * (p[_RMAX] - p[_RMIN])
+    a[b, slot] = ra
+    b_[b, slot] = ra * (p[_AMIN] + au * (p[_AMAX] - p[_AMIN]))
+    theta = hu * math.pi
+    ct[b, slot] = math.cos(theta)
+    st[b, slot] = math.sin(theta)
+    dvx[b, slot] = p[_SIG] * n1
+    dvy[b, slot] = p[_SIG] * n2
+    alive[b, slot] = True
+
+
+@numba.njit(cache=True)
+def _paint_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow):
+    shadow[b] = False
+    vx = p[_VX]
+    vy = p[_VY]
+    for c in range(x0.shape[1]):
+        if alive[b, c]:
+            px = x0[b, c] + age[b, c] * vx + ox[b, c]
+            py = y0[b, c] + age[b, c] * vy + oy[b, c]
+            _paint_ellipse(shadow[b], px, py, a[b, c], b_[b, c], ct[b, c], st[b, c])
+
+
+@numba.njit(cache=True)
+def _wind_reset(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, buf, pos, shadow):
+    C = x0.shape[1]
+    for n in range(ids.shape[0]):
+        b = ids[n]
+        alive[b] = False
+        count = poisson_from_uniform(next_uniform(buf, pos, b), p[_MUPOP], C)
+        for _ in range(count):
+            s = p[_SLO] + next_uniform(buf, pos, b) * (p[_SHI] - p[_SLO])
+            q = p[_QLO] + next_uniform(buf, pos, b) * (p[_QHI] - p[_QLO])
+            _spawn(b, s, q, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, buf, pos)
+        _paint_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow)
+
+
+@numba.njit(cache=True)
+def _wind_advance(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, buf, pos, shadow):
+    C = x0.shape[1]
+    vx = p[_VX]
+    vy = p[_VY]
+    ux = p[_UX]
+    uy = p[_UY]
+    R = p[_R]
+    stoch = p[_STOCH] > 0.0
+    rho = p[_RHO]
+    sige = p[_SIGE]
+    for n in range(ids.shape[0]):
+        b = ids[n]
+        for c in range(C):
+            if not alive[b, c]:
+                continue
+            if stoch:
+                n1, n2 = next_normal_pair(buf, pos, b)
+                dvx[b, c] = rho * dvx[b, c] + sige * n1
+                dvy[b, c] = rho * dvy[b, c] + sige * n2
+                ox[b, c] += dvx[b, c]
+                oy[b, c] += dvy[b, c]
+            age[b, c] += 1.0
+            px = x0[b, c] + age[b, c] * vx + ox[b, c]
+            py = y0[b, c] + age[b, c] * vy + oy[b, c]
+            s = px * ux + py * uy
+            q = py * ux - px * uy
+            if s > p[_SHI] or s < p[_SLO] - R or q < p[_QLO] - R or q > p[_QHI] + R:
+                alive[b, c] = False
+        count = poisson_from_uniform(next_uniform(buf, pos, b), p[_MUSPAWN], C)
+        for _ in range(count):
+            s = p[_SLO] + next_uniform(buf, pos, b) * p[_SPEED]
+            q = p[_QLO] + next_uniform(buf, pos, b) * (p[_QHI] - p[_QLO])
+            _spawn(b, s, q, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, buf, pos)
+        _paint_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow)
+
+
+@numba.njit(cache=True)
+def _wind_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, out):
+    B, steps = out.shape[0], out.shape[1]
+    vx = p[_VX]
+    vy = p[_VY]
+    stoch = p[_STOCH] > 0.0
+    rho = p[_RHO]
+    for b in range(B):
+        for c in range(x0.shape[1]):
+            if not alive[b, c]:
+                continue
+            for s in range(1, steps + 1):
+                px = x0[b, c] + (age[b, c] + s) * vx + ox[b, c]
+                py = y0[b, c] + (age[b, c] + s) * vy + oy[b, c]
+                if stoch:
+                    g = rho * (1.0 - rho**s) / (1.0 - rho) if rho < 1.0 else float(s)
+                    px += dvx[b, c] * g
+                    py += dvy[b, c] * g
+                _paint_ellipse(out[b, s - 1], px, py, a[b, c], b_[b, c], ct[b, c], st[b, c])
+
+
+@numba.njit(cache=True)
+def _wind_time_available(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, horizon, out):
+    """First step s in [0, horizon) at which each cell centre is inside a constant-velocity ellipse.
+
+    Solves the quadratic |M(p − c − s v)|² ≤ 1 for the interval of s, then confirms the integer candidate
+    with the very test the step uses, so the result agrees with stepping exactly.
+    """
+    B, H, W = out.shape
+    vx = p[_VX]
+    vy = p[_VY]
+    last = horizon - 1
+    for b in range(B):
+        for k in range(x0.shape[1]):
+            if not alive[b, k]:
+                continue
+            A = a[b, k]
+            Bb = b_[b, k]
+            cth = ct[b, k]
+            sth = st[b, k]
+            px = x0[b, k] + age[b, k] * vx + ox[b, k]
+            py = y0[b, k] + age[b, k] * vy + oy[b, k]
+            ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2)
+            ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2)
+            xa = min(px, px + last * vx)
+            xb = max(px, px + last * vx)
+            ya = min(py, py + last * vy)
+            yb = max(py, py + last * vy)
+            c0 = max(0, math.ceil(xa - ex - 0.5 - 1e-9))
+            c1 = min(W - 1, math.floor(xb + ex - 0.5 + 1e-9))
+            r0 = max(0, math.ceil(ya - ey - 0.5 - 1e-9))
+            r1 = min(H - 1, math.floor(yb + ey - 0.5 + 1e-9))
+            if c0 > c1 or r0 > r1:
+                continue
+            vu = vx * cth + vy * sth
+            vw = vy * cth - vx * sth
+            ia = 1.0 / (A * A)
+            ib = 1.0 / (Bb * Bb)
+            alpha = vu * vu * ia + vw * vw * ib
+            for r in range(r0, r1 + 1):
+                yc = r + 0.5
+                for c in range(c0, c1 + 1):
+                    best = out[b, r, c]
+                    if best == 0:
+                        continue
+                    xc = c + 0.5
+                    dx = xc - px
+                    dy = yc - py
+                    U = dx * cth + dy * sth
+                    V = dy * cth - dx * sth
+                    gamma = U * U * ia + V * V * ib - 1.0
+                    if alpha < 1e-18:
+                        if gamma > 1e-9:
+                            continue
+                        cand = 0
+                    else:
+                        beta = U * vu * ia + V * vw * ib
+                        disc = beta * beta - alpha * gamma
+                        if disc < -1e-9:
+                            continue
+                        root = math.sqrt(max(disc, 0.0))
+                        s2 = (beta + root) / alpha
+                        if s2 < -1e-6:
+                            continue
+                        s1 = (beta - root) / alpha
+                        cand = max(0, math.ceil(s1))
+                    for s in range(max(0, cand - 1), cand + 2):
+                        if s >= best:
+                            break
+                        qx = x0[b, k] + (age[b, k] + s) * vx + ox[b, k]
+                        qy = y0[b, k] + (age[b, k] + s) * vy + oy[b, k]
+                        if _inside(xc, yc, qx, qy, A, Bb, cth, sth):
+                            out[b, r, c] = s
+                            break

@@ -1,0 +1,135 @@
+"""Ellipse shadows: the analytic mask, wind units, exact forecasts, the target shadow fraction."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from farmcover.config import scenario_from_dict
+from farmcover.sim import Sim
+from farmcover.sim.actions import STAY
+from farmcover.sim.wind import WindClouds
+
+
+def make(rows: int, cols: int, batch: int = 1, **clouds: Any) -> Sim:
+    sc = scenario_from_dict(
+        {
+            "field": {"grid": {"rows": rows, "cols": cols}},
+            "cell": {"size_m": 10},
+            "fleet": {"count": 1, "start": [[0, 0]], "speed_mps": 10},
+            "clouds": {"model": "wind", **clouds},
+            "episode": {"max_steps": 10_000},
+        }
+    )
+    return Sim(sc, batch_size=batch)
+
+
+def brute_force_mask(sim: Sim, clouds: list[tuple[float, float, float, float, float]]) -> np.ndarray:
+    """Cells whose centre (in metres) lies inside any ellipse (x, y, a, b, heading° clockwise from north)."""
+    rows, cols = np.indices(sim.free.shape)
+    x, y = sim.grid.cell_to_xy(rows, cols)
+    mask = np.zeros(sim.free.shape, dtype=bool)
+    for cx, cy, a, b, h in clouds:
+        ux, uy = math.sin(math.radians(h)), math.cos(math.radians(h))  # major axis, east/north
+        along = (x - cx) * ux + (y - cy) * uy
+        across = -(x - cx) * uy + (y - cy) * ux
+        q = (along / a) ** 2 + (across / b) ** 2
+        assert np.abs(q - 1).min() > 1e-6  # no centre on an outline: the comparison is not knife-edge
+        mask |= q <= 1
+    return mask
+
+
+def test_shadow_is_the_analytic_ellipse_on_a_tiny_grid() -> None:
+    sim = make(7, 9, shadow_fraction=0.0)
+    sim.reset(seeds=[0])
+    assert not sim.shadow.any()  # shadow_fraction 0: no cloud
+    wind = sim.clouds
+    assert isinstance(wind, WindClouds)
+    clouds = [(41.0, -33.0, 26.0, 12.0, 30.0), (80.0, -61.0, 9.0, 7.0, 100.0)]
+    wind.set_clouds(0, *zip(*clouds, strict=True))
+    expected = brute_force_mask(sim, clouds)
+    assert expected.sum() > 10
+    assert (sim.shadow[0] == expected).all()
+    got = wind.clouds_m(0)
+    assert got["x_m"].tolist() == pytest.approx([41.0, 80.0])
+    assert got["heading_deg"].tolist() == pytest.approx([30.0, 100.0])
+
+
+def test_wind_direction_and_speed_in_cells_per_step() -> None:
+    sim = make(5, 5, wind_speed_mps=5, wind_from_deg=270)  # westerly: clouds drift east
+    vx, vy = sim.clouds.velocity  # type: ignore[attr-defined]
+    assert vx == pytest.approx(0.5) and vy == pytest.approx(0.0, abs=1e-12)
+    sim = make(5, 5, wind_speed_mps=8, wind_from_deg=0)  # northerly: clouds drift south (rows grow)
+    vx, vy = sim.clouds.velocity  # type: ignore[attr-defined]
+    assert vx == pytest.approx(0.0, abs=1e-12) and vy == pytest.approx(0.8)
+    # a cloud set by hand moves by exactly that much per step
+    sim.reset(seeds=[0])
+    wind = sim.clouds
+    assert isinstance(wind, WindClouds)
+    wind.set_clouds(0, [25.0], [-25.0], [12.0], [8.0], [0.0])
+    for _ in range(3):
+        sim.step(np.array([[STAY]]))
+    assert wind.clouds_m(0)["y_m"][0] == pytest.approx(-25.0 - 3 * 8.0)
+
+
+def test_radius_range_is_scaled_down_to_a_small_field() -> None:
+    sim = make(32, 20, radius_m=(300, 1500))  # 320 m field: half is 160 m
+    assert sim.clouds.radius_scale == pytest.approx(160 / 1500)  # type: ignore[attr-defined]
+    assert make(400, 400, radius_m=(300, 1500)).clouds.radius_scale == 1.0  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("wind_from_deg", [250.0, 135.0])
+def test_forecast_is_exact_for_wind(wind_from_deg: float) -> None:
+    horizon = 24
+    sim = make(
+        14, 17, batch=6, wind_speed_mps=7, wind_from_deg=wind_from_deg, shadow_fraction=0.35,
+        radius_m=(15, 45), forecast_horizon=horizon,
+    )  # fmt: skip
+    sim.reset(seeds=list(range(6)))
+    for _ in range(5):
+        sim.step(np.full((6, 1), STAY))
+    fc = sim.shadow_forecast(horizon)
+    ta = sim.time_available(horizon)
+    # time_available is the first shadowed step of the forecast (0 now, horizon if none)
+    stacked = np.concatenate([sim.shadow[:, None].astype(np.float32), fc[:, : horizon - 1]], axis=1)
+    first = np.where(stacked.any(axis=1), stacked.argmax(axis=1), horizon)
+    assert (ta == first).all()
+    assert 0 < (ta == horizon).mean() < 1 and (ta == 0).any() and ((ta > 0) & (ta < horizon)).any()
+    for s in range(horizon):
+        sim.step(np.full((6, 1), STAY))
+        assert (sim.shadow == fc[:, s].astype(bool)).all(), f"step {s + 1}"
+    assert len({fc[:, s].tobytes() for s in range(horizon)}) == horizon
+
+
+def test_stochastic_without_drift_forecasts_exactly_and_with_drift_wanders() -> None:
+    common = {"wind_speed_mps": 6, "shadow_fraction": 0.3, "radius_m": (15, 40), "forecast_horizon": 10}
+    sim = make(12, 12, batch=3, **{**common, "model": "stochastic", "drift_mps": 0.0})
+    sim.reset(seeds=[1, 2, 3])
+    fc = sim.shadow_forecast(10)
+    for s in range(10):
+        sim.step(np.full((3, 1), STAY))
+        assert (sim.shadow == fc[:, s].astype(bool)).all()
+    sim = make(12, 12, batch=3, **{**common, "model": "stochastic", "drift_mps": 3.0})
+    sim.reset(seeds=[1, 2, 3])
+    wind = sim.clouds
+    assert isinstance(wind, WindClouds) and not wind.exact
+    before = wind.clouds_m(0)
+    sim.step(np.full((3, 1), STAY))
+    after = wind.clouds_m(0)
+    n = min(len(before["x_m"]), len(after["x_m"]))
+    dx = after["x_m"][:n] - before["x_m"][:n]
+    assert np.abs(dx - 6 * 1.0).max() > 0.1  # not exactly the wind's 6 m per 1 s step
+
+
+@pytest.mark.parametrize("model", ["wind", "stochastic"])
+def test_shadow_fraction_is_the_target_on_average(model: str) -> None:
+    sim = make(30, 30, batch=32, model=model, wind_speed_mps=10, shadow_fraction=0.25, radius_m=(20, 60))
+    sim.reset(seeds=list(range(32)))
+    fractions = []
+    for _ in range(100):
+        sim.step(np.full((32, 1), STAY))
+        fractions.append(sim.shadow[:, sim.free].mean())
+    assert np.mean(fractions) == pytest.approx(0.25, abs=0.04)
