@@ -43,6 +43,7 @@ def _register() -> None:
     from farmcover.cli import train
 
     train.register(app)
+    __import__("farmcover.cli.plan", fromlist=["register"]).register(app)
 
 
 _register()

@@ -1,0 +1,155 @@
+"""Where the exported paths come from: a static coverage plan, or one rolled-out episode of a planner.
+
+* ``partition-stc`` (the default): balanced partition of the free cells into one connected region per drone,
+  then STC per region (:func:`farmcover.planners.partition_stc_paths`), on the shadow-free field: the plan a
+  drone flies when the shadows are unknown in advance.
+* ``stc`` with one drone: :func:`farmcover.planners.stc_path` from the start cell, shadow-free.
+* any other planner (``frontier``, ``stc-replan``, ...): the trajectory of each drone in one episode of the
+  scenario (its clouds included) on the given seed, recorded step by step from the simulator. Steps where
+  a drone waits (a shadow ahead, another drone in the way) become holds; waits after the drone's last move
+  are dropped (it returns to launch instead of hovering until the episode ends).
+
+Drones start where the simulator puts them (``fleet.start``, ``fleet.launch_lonlat`` or spread over the
+field), so missions and simulated episodes agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from farmcover.config import CloudsSection, Scenario
+from farmcover.errors import ExportError, PlanningError
+from farmcover.export.writer import MissionSet, build_missions
+from farmcover.field.grid import FieldGrid
+
+#: planners exported as a static, shadow-free plan (no simulation)
+STATIC_PLANNERS = ("partition-stc", "stc")
+
+
+@dataclass(frozen=True, eq=False)
+class PlannedPaths:
+    """Per-drone cell paths and how they were made."""
+
+    paths: list[NDArray[np.int64]]
+    regions: NDArray[np.int32] | None
+    planner: str
+    #: "static" (shadow-free plan) or "rollout" (one simulated episode)
+    mode: str
+    #: fraction of free cells covered: by the plan, or in the episode (shadowed visits do not count)
+    coverage: float
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def start_cells(scenario: Scenario, grid: FieldGrid) -> NDArray[np.int64]:
+    """``int64[k, 2]``: the start cell of every drone, as the simulator places them."""
+    from farmcover.sim import Sim
+
+    return np.asarray(Sim(scenario, batch_size=1, grid=grid, clouds=CloudsSection()).starts, dtype=np.int64)
+
+
+def _trim_final_waits(path: NDArray[np.int64]) -> NDArray[np.int64]:
+    moved = (np.diff(path, axis=0) != 0).any(axis=1)
+    last = int(np.flatnonzero(moved)[-1]) + 2 if moved.any() else 1
+    return path[:last]
+
+
+def _static_coverage(grid: FieldGrid, paths: list[NDArray[np.int64]]) -> float:
+    seen = np.zeros(grid.shape, dtype=bool)
+    for p in paths:
+        seen[p[:, 0], p[:, 1]] = True
+    return float((seen & grid.free).sum()) / max(grid.n_free, 1)
+
+
+def rollout_paths(
+    scenario: Scenario, grid: FieldGrid, planner: str, seed: int
+) -> tuple[list[NDArray[np.int64]], float, int]:
+    """Each drone's cells, step by step, in one episode of ``planner`` on ``seed``.
+
+    Returns:
+        ``(paths, coverage, steps)``: one ``int64[T + 1, 2]`` per drone (start cell first, final waits
+        trimmed), the fraction of free cells covered, and the episode length in steps.
+    """
+    from farmcover.planners import get_planner
+    from farmcover.sim import Sim
+
+    try:
+        policy = get_planner(planner)
+    except ModuleNotFoundError as exc:
+        if not (exc.name or "").startswith("farmcover."):
+            raise
+        raise PlanningError(f"--planner: {planner!r} is not available in this version of farmcover") from None
+    sim = Sim(scenario, batch_size=1, grid=grid)
+    sim.reset(seeds=[seed])
+    policy.reset(sim)
+    trace = [sim.pos[0].copy()]
+    for _ in range(sim.max_steps):
+        result = sim.step(policy.act(sim))
+        trace.append(sim.pos[0].copy())
+        if bool(result.terminated[0] or result.truncated[0]):
+            break
+    cells = np.stack(trace, axis=1)  # [k, T + 1, 2]
+    paths = [_trim_final_waits(cells[i]) for i in range(sim.k)]
+    return paths, float(sim.coverage[0]), len(trace) - 1
+
+
+def plan_paths(
+    scenario: Scenario, grid: FieldGrid, planner: str = "partition-stc", seed: int = 0
+) -> PlannedPaths:
+    """The cell path of every drone for ``planner`` (see the module docstring for each mode).
+
+    Raises:
+        PlanningError: unknown planner name (from :func:`farmcover.planners.get_planner`).
+    """
+    from farmcover.planners import PLANNER_NAMES
+
+    if planner not in PLANNER_NAMES:
+        raise PlanningError(
+            f"--planner: unknown planner {planner!r}; choose one of: {', '.join(PLANNER_NAMES)}"
+        )
+    k = scenario.fleet.count
+    if planner == "partition-stc" or (planner == "stc" and k == 1):
+        from farmcover.planners import balanced_partition, partition_stc_paths, stc_path
+
+        starts = start_cells(scenario, grid)
+        if planner == "stc":
+            paths = [np.asarray(stc_path(grid.free, (int(starts[0, 0]), int(starts[0, 1]))), dtype=np.int64)]
+            regions = None
+        else:
+            paths = [np.asarray(p, dtype=np.int64) for p in partition_stc_paths(grid.free, starts)]
+            regions = np.asarray(balanced_partition(grid.free, starts), dtype=np.int32)
+        return PlannedPaths(paths, regions, planner, "static", _static_coverage(grid, paths))
+    if planner == "stc":
+        # STC for several drones is a rollout of the stc policy on the shadow-free field
+        scenario = scenario.with_updates(clouds=CloudsSection())
+    paths, coverage, steps = rollout_paths(scenario, grid, planner, seed)
+    return PlannedPaths(paths, None, planner, "rollout", coverage, {"steps": steps, "seed": seed})
+
+
+def plan_missions(
+    scenario: Scenario, grid: FieldGrid, planner: str = "partition-stc", seed: int = 0
+) -> tuple[MissionSet, PlannedPaths]:
+    """Plan (or roll out) every drone's path and turn it into missions at the scenario's altitude and speed.
+
+    Raises:
+        ExportError: the grid has no geographic anchor (checked before any planning).
+    """
+    if grid.crs is None:
+        raise ExportError(
+            f"{grid.name}: the grid has no geographic reference, so missions cannot be placed on the map; "
+            "give the inline grid an 'origin_lonlat' [lon, lat] or use a field file"
+        )
+    planned = plan_paths(scenario, grid, planner, seed)
+    missions = build_missions(
+        grid,
+        planned.paths,
+        altitude_m=scenario.altitude_m,
+        speed_mps=scenario.fleet.speed_mps,
+        name=scenario.display_name,
+        planner=planner,
+        regions=planned.regions,
+    )
+    return missions, planned
