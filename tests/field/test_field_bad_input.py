@@ -67,7 +67,7 @@ def test_ring_with_two_points_is_an_error(tmp_path: Path, run_cli) -> None:
 
 
 def test_collapsed_self_intersecting_ring_is_an_error(tmp_path: Path, run_cli) -> None:
-    a, b, c, *_ = square_lonlat()
+    a, _b, c, *_ = square_lonlat()
     mid = [(a[0] + c[0]) / 2, (a[1] + c[1]) / 2]
     p = write_geojson(tmp_path / "zero.geojson", feature([[a, mid, c, mid, a]], "zero"))  # zero area
     assert_one_line_error(run_cli("field", "info", p), "no polygon feature")
@@ -160,7 +160,8 @@ def test_coordinates_out_of_range(tmp_path: Path, run_cli) -> None:
 def test_huge_grid_is_refused_instantly(tmp_path: Path, run_cli) -> None:
     p = tmp_path / "big.wkt"
     p.write_text(
-        "SRID=32632;POLYGON ((500000 5700000, 510000 5700000, 510000 5710000, 500000 5710000, 500000 5700000))"
+        "SRID=32632;POLYGON ((500000 5700000, 510000 5700000, 510000 5710000, "
+        "500000 5710000, 500000 5700000))"
     )
     t = time.perf_counter()
     line = assert_one_line_error(
