@@ -1,0 +1,77 @@
+"""``farmcover evaluate SCENARIO --planner NAME``: roll a planner out on fixed seeds and print its metrics."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import typer
+
+
+def make_policy(scenario: Any, planner: str | None, **options: Any) -> Any:
+    """The policy the command line asks for.
+
+    The one place that turns options into a policy object: a later ``--policy PATH`` adds its branch here
+    (a trained policy implementing ``reset(sim, env_ids)`` / ``act(sim)``) and passes it to :func:`report`.
+    """
+    from farmcover.errors import PlanningError
+    from farmcover.planners import get_planner
+
+    if planner is None:
+        raise PlanningError("evaluate: give --planner NAME (--planner list prints the names)")
+    return get_planner(planner)
+
+
+def report(scenario: Any, policy: Any, label: str, episodes: int, seed: int, as_json: bool) -> dict[str, Any]:
+    """Roll ``policy`` out and print the summary (JSON object or a table); returns the summary."""
+    from farmcover.evaluate import rollout, summarize
+
+    metrics = rollout(scenario, policy, episodes=episodes, seed=seed)
+    summary = summarize(metrics)
+    summary = {"scenario": scenario.display_name, "policy": label, "seed": seed, **summary}
+    if as_json:
+        typer.echo(json.dumps(summary))
+        return summary
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{label} on {scenario.display_name}: {episodes} episodes from seed {seed}")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, value in summary.items():
+        if key in ("scenario", "policy", "seed"):
+            continue
+        text = "—" if value is None else (f"{value:.4g}" if isinstance(value, float) else str(value))
+        table.add_row(key, text)
+    Console().print(table)
+    return summary
+
+
+def evaluate(
+    scenario: Path = typer.Argument(None, help="Scenario YAML file."),
+    planner: str | None = typer.Option(None, "--planner", help="Planner name, or 'list' to print the names."),
+    episodes: int | None = typer.Option(None, "--episodes", min=1, help="Episodes (evaluation.episodes)."),
+    seed: int | None = typer.Option(None, "--seed", help="Seed of the first episode (evaluation.seed)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),
+) -> None:
+    """Evaluate a planner on fixed seeds: steps to full coverage, completion, revisits, collisions."""
+    from farmcover.config import load_scenario
+    from farmcover.errors import ScenarioError
+    from farmcover.planners import PLANNER_NAMES
+
+    if planner == "list":
+        for name in PLANNER_NAMES:
+            typer.echo(name)
+        return
+    if scenario is None:
+        raise ScenarioError("evaluate: give a scenario file")
+    sc = load_scenario(scenario)
+    policy = make_policy(sc, planner)
+    n = episodes if episodes is not None else sc.evaluation.episodes
+    s = seed if seed is not None else sc.evaluation.seed
+    report(sc, policy, str(planner), n, s, as_json)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("evaluate")(evaluate)
