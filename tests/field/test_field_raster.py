@@ -47,6 +47,7 @@ def test_edge_through_cell_centres() -> None:
     # a 3 m square shifted by half a cell: its west and south edges pass through cell centres
     g = shapely.box(0.5, 0.5, 3.5, 3.5)
     mask, x0, y0 = rasterize(g, 1.0, "centre", bounds=(0, 0, 4, 4))
+    assert (x0, y0) == (0.0, 4.0)
     # centres with x or y equal to 0.5 or 3.5 lie on an edge and are out; only (1.5|2.5, 1.5|2.5) are in
     expected = np.zeros((4, 4), dtype=bool)
     expected[1:3, 1:3] = True
