@@ -38,7 +38,7 @@ from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
 from farmcover.config import Scenario
-from farmcover.errors import FarmcoverError
+from farmcover.errors import FarmcoverError, ScenarioError
 from farmcover.train.callbacks import MetricsLog, RunCallback
 from farmcover.train.checkpoints import list_checkpoints, load_newest, save_model_atomic
 from farmcover.train.curriculum import Stage, stages_of
@@ -221,6 +221,8 @@ def train(
     ckpt_dir.mkdir(parents=True, exist_ok=True)
 
     stages = stages_of(scenario)
+    if len(stages) > 1:
+        _check_stage_spaces(scenario, stages)
     state = _read_json(state_json) if (resume and state_json.is_file()) else {}
     stage_idx = min(int(state.get("stage", 0)), len(stages) - 1)
     stage_start = int(state.get("stage_started_at", 0))
@@ -275,7 +277,7 @@ def train(
 
     metrics = MetricsLog(run_dir / "metrics.csv")
     bar = _progress_bar(total, int(model.num_timesteps)) if progress else None
-    t_start = time.perf_counter()
+    learn_s = 0.0
     steps_start = int(model.num_timesteps)
     cb = _callback(scenario, stages[stage_idx], ckpt_dir, metrics, wall_offset, record_state, bar, say)
     old_handlers = _install_signal_handlers(lambda: cb)
@@ -286,9 +288,11 @@ def train(
             if not stage.last and stage.max_timesteps is not None:
                 budget = min(budget, stage_start + stage.max_timesteps - int(model.num_timesteps))
             if budget > 0:
+                t_learn = time.perf_counter()
                 model.learn(
                     budget, callback=cb, reset_num_timesteps=False, tb_log_name="ppo", progress_bar=False
                 )
+                learn_s += time.perf_counter() - t_learn
             steps = int(model.num_timesteps)
             if cb.stop_requested:
                 path = cb.save(steps)
@@ -329,7 +333,6 @@ def train(
             bar.close()
         env.close()
 
-    elapsed = time.perf_counter() - t_start
     wall = cb.wall_s()
     model_path = save_model_atomic(model, run_dir / "model.zip")
     frames: list[np.ndarray] | None = [] if _render_available() else None
@@ -340,7 +343,7 @@ def train(
     evaluation = {**ev.as_dict(), "stage": final_stage.name, "seed": TRAIN_EVAL_SEED}
     write_atomic(run_dir / "eval.json", json.dumps(evaluation, indent=2))
     _finish_artifacts(run_dir, frames, say)
-    rate = (steps - steps_start) / max(elapsed, 1e-9)
+    rate = (steps - steps_start) / max(learn_s, 1e-9)
     say(
         f"trained {steps} steps in {wall:.1f} s ({rate:,.0f} agent-steps/s); completion "
         f"{ev.completion_rate:.2f}, steps/lower bound {ev.ratio_to_lower_bound_mean:.3f} → {model_path}"
@@ -352,6 +355,25 @@ def _make_env(scenario: Scenario, stage: Stage, seed: int, vec: VecKind, gamma: 
     clouds = None if stage.clouds == scenario.clouds else stage.clouds
     env = make_vec_env(scenario, scenario.training.n_envs, seed, vec=vec, clouds=clouds, gamma=gamma)
     return VecMonitor(env)
+
+
+def _check_stage_spaces(scenario: Scenario, stages: list[Stage]) -> None:
+    """Refuse a curriculum whose stages give observations of different shapes (one policy must fit all)."""
+    from farmcover.env.observations import ObservationBuilder
+    from farmcover.sim import Sim
+
+    shapes = []
+    for st in stages:
+        sim = Sim(scenario, batch_size=1, clouds=st.clouds)
+        shapes.append(tuple(ObservationBuilder(scenario.with_updates(clouds=st.clouds), sim).space.shape))
+    for st, shape in zip(stages[1:], shapes[1:], strict=True):
+        if shape != shapes[0]:
+            where = str(scenario.source) if scenario.source is not None else scenario.display_name
+            raise ScenarioError(
+                f"{where}: training.curriculum[{st.index}] ({st.name}): observations of shape {shape} differ "
+                f"from stage {stages[0].name}'s {shapes[0]}; the study presets size their obstacle slots "
+                "from the clouds, so use the egocentric preset or the same obstacle count in every stage"
+            )
 
 
 def _callback(

@@ -21,7 +21,7 @@ episode: {max_steps: 40}
 training:
   seed: 3
   n_envs: 8
-  ppo: {n_steps: 64, batch_size: 256, n_epochs: 4, learning_rate: 0.002, gamma: 0.95, ent_coef: 0.01}
+  ppo: {n_steps: 64, batch_size: 256, n_epochs: 4, learning_rate: 0.003, gamma: 0.95, ent_coef: 0.01}
   checkpoint_every: 1024
   keep_checkpoints: 2
   eval_every: 4096
