@@ -243,11 +243,24 @@ class ObservationSection(StrictModel):
     #: ``egocentric``: include a guidance channel
     guidance: bool = True
     dtype: Literal["float32", "uint8"] = "float32"
+    #: ``egocentric``: ``image`` stacks window and overview channels as ``[C, window, window]`` (needs
+    #: ``overview == window``); ``flat`` concatenates both views into one vector
+    layout: Literal["image", "flat"] = "image"
+    #: ``egocentric``: the forecast channel: steps until the cell is next shadowed (``time_available``,
+    #: divided by ``horizon``) or the probability of shadow at the next step (``shadow_next``)
+    forecast: Literal["time_available", "shadow_next"] = "time_available"
+    #: ``egocentric``: look-ahead of the ``time_available`` channel in steps
+    horizon: Annotated[int, Field(ge=1, le=1024)] = 16
 
     @model_validator(mode="after")
     def _odd_window(self) -> ObservationSection:
         if self.window % 2 == 0:
             raise ValueError(f"window must be odd (got {self.window})")
+        if self.preset == "egocentric" and self.layout == "image" and self.overview != self.window:
+            raise ValueError(
+                f"layout 'image' needs overview == window (got {self.overview} and {self.window}); "
+                "use layout: flat"
+            )
         return self
 
 

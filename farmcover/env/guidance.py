@@ -1,0 +1,115 @@
+"""Guidance maps for observations: where each drone's planned coverage path goes next.
+
+The ``study_guided`` preset and the egocentric guidance channel read a per-drone map
+``float32[B, k, H, W]`` (1.0 at the drone's next path cell, decaying along its planned path, 0 elsewhere)
+from a *guidance provider*. The default provider wraps :class:`farmcover.planners.guided.GuidedPlanner`
+(balanced partition + STC paths, re-planned only on events); :class:`ZeroGuidance` gives all-zero maps
+(guidance switched off, or the planner package unavailable).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from farmcover.config import Scenario
+
+
+@runtime_checkable
+class GuidanceProvider(Protocol):
+    """Anything that gives a guidance map per drone for a batched Sim."""
+
+    def reset(self, sim: Any, env_ids: np.ndarray | None = None) -> None:
+        """Forget the plans of envs ``env_ids`` (all when None) after ``sim.reset``."""
+
+    def guidance_map(self, sim: Any) -> np.ndarray:
+        """``float32[B, k, H, W]`` in [0, 1] for the sim's current state."""
+
+
+class ZeroGuidance:
+    """All-zero guidance (no planner)."""
+
+    name = "zero"
+
+    def __init__(self) -> None:
+        self._zeros: np.ndarray | None = None
+
+    def reset(self, sim: Any, env_ids: np.ndarray | None = None) -> None:
+        return None
+
+    def guidance_map(self, sim: Any) -> np.ndarray:
+        shape = (sim.B, sim.k, sim.H, sim.W)
+        if self._zeros is None or self._zeros.shape != shape:
+            self._zeros = np.zeros(shape, dtype=np.float32)
+            self._zeros.setflags(write=False)
+        return self._zeros
+
+
+class PlannerGuidance:
+    """Guidance from a planner with ``reset(sim, env_ids)``, ``update(sim)`` and ``guidance_map(sim)``.
+
+    The planner is brought up to date lazily: when the sim has stepped since the last call it is
+    updated once, and envs whose step counter went back (they were reset) are reset first. So
+    ``ObservationBuilder.build(sim)`` alone keeps the guidance right, however often it is called.
+    """
+
+    name = "planner"
+
+    def __init__(self, planner: Any) -> None:
+        self.planner = planner
+        self._t: np.ndarray | None = None
+        self._sim_id: int | None = None
+
+    def reset(self, sim: Any, env_ids: np.ndarray | None = None) -> None:
+        if self._t is None or self._sim_id != id(sim) or env_ids is None:
+            self.planner.reset(sim)
+        else:
+            self.planner.reset(sim, env_ids=np.asarray(env_ids, dtype=np.int64))
+        self._t = np.array(sim.t, copy=True)
+        self._sim_id = id(sim)
+
+    def next_cells(self, sim: Any) -> np.ndarray:
+        """``int64[B, k, 2]``: each drone's next planned cell (for the shaping reward)."""
+        self._sync(sim)
+        return np.asarray(self.planner.next_cells(sim), dtype=np.int64)
+
+    def guidance_map(self, sim: Any) -> np.ndarray:
+        self._sync(sim)
+        return np.asarray(self.planner.guidance_map(sim), dtype=np.float32)
+
+    def _sync(self, sim: Any) -> None:
+        if self._t is None or self._sim_id != id(sim) or self._t.shape != sim.t.shape:
+            self.reset(sim)
+        else:
+            went_back = np.flatnonzero(sim.t < self._t)
+            if went_back.size:
+                self.planner.reset(sim, env_ids=went_back)
+            if went_back.size or np.any(sim.t != self._t):
+                self.planner.update(sim)
+            self._t = np.array(sim.t, copy=True)
+
+
+def guided_planner_available() -> bool:
+    """True when :mod:`farmcover.planners.guided` can be imported."""
+    try:
+        from farmcover.planners.guided import GuidedPlanner  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def default_guidance(scenario: Scenario) -> GuidanceProvider:
+    """The guidance a scenario asks for: GuidedPlanner paths, or zeros when it is switched off or absent.
+
+    Guidance is on when the preset reads it (``study_guided``, or ``egocentric`` with ``guidance: true``)
+    and ``training.guidance`` is true.
+    """
+    obs = scenario.observation
+    wants = obs.preset == "study_guided" or (obs.preset == "egocentric" and obs.guidance)
+    if not wants or not scenario.training.guidance or not guided_planner_available():
+        return ZeroGuidance()
+    from farmcover.planners.guided import GuidedPlanner
+
+    return PlannerGuidance(GuidedPlanner())
