@@ -21,6 +21,46 @@ from farmcover.field.grid import FieldGrid
 FENCE_SIMPLIFY_CELLS = 0.25
 
 
+def field_outline_m(grid: FieldGrid) -> Any:
+    """The field outline in metres: the imported field geometry, else the union of the free cells.
+
+    Same result as ``grid.outline_m()`` for inline grids, built from rectangles (runs of free cells along a
+    row, merged with identical runs in the rows below) rather than one box per cell: a 500 × 500 grid
+    unions 1 rectangle instead of 250 000 boxes.
+    """
+    if grid.field_m is not None:
+        return grid.field_m
+    free = np.asarray(grid.free, dtype=bool)
+    h, w = free.shape
+    pad = np.zeros((h, w + 2), dtype=np.int8)
+    pad[:, 1:-1] = free
+    d = np.diff(pad, axis=1)
+    run_rows, run_starts = np.nonzero(d == 1)
+    _, run_ends = np.nonzero(d == -1)  # same row-major order as the starts
+    rects: list[list[int]] = []  # [row0, row1 exclusive, col0, col1 exclusive]
+    above: dict[tuple[int, int], int] = {}  # runs (col0, col1) of the row above -> their rectangle
+    here: dict[tuple[int, int], int] = {}
+    row = -2
+    for r, c0, c1 in zip(run_rows.tolist(), run_starts.tolist(), run_ends.tolist(), strict=True):
+        if r != row:
+            above, here, row = (here if r == row + 1 else {}), {}, r
+        i = above.get((c0, c1))
+        if i is None:
+            i = len(rects)
+            rects.append([r, r + 1, c0, c1])
+        else:
+            rects[i][1] = r + 1  # the same run continues one row further down
+        here[(c0, c1)] = i
+    if not rects:
+        return shapely.Polygon()
+    a = np.array(rects, dtype=np.float64)
+    s = grid.cell_size_m
+    boxes = shapely.box(
+        grid.x0_m + a[:, 2] * s, grid.y0_m - a[:, 1] * s, grid.x0_m + a[:, 3] * s, grid.y0_m - a[:, 0] * s
+    )
+    return shapely.union_all(boxes).simplify(0)
+
+
 def to_lonlat(grid: FieldGrid, geom: Any) -> Any:
     """A shapely geometry in the grid's projected metres, transformed to WGS84 ``(lon, lat)``."""
 
@@ -37,14 +77,15 @@ def polygons(geom: Any) -> list[Any]:
     return sorted(parts, key=lambda p: -p.area)
 
 
-def field_lonlat(grid: FieldGrid) -> list[Any]:
+def field_lonlat(grid: FieldGrid, outline_m: Any = None) -> list[Any]:
     """Field polygons in lon/lat, shells counter-clockwise and holes clockwise (RFC 7946)."""
+    outline = field_outline_m(grid) if outline_m is None else outline_m
     # simplify(0) drops only collinear vertices (the corners of every cell along a straight edge)
-    geom = to_lonlat(grid, grid.outline_m().simplify(0))
+    geom = to_lonlat(grid, outline.simplify(0))
     return [shapely.orient_polygons(p, exterior_cw=False) for p in polygons(geom)]
 
 
-def fence_lonlat(grid: FieldGrid, margin_m: float | None = None) -> list[Any]:
+def fence_lonlat(grid: FieldGrid, margin_m: float | None = None, outline_m: Any = None) -> list[Any]:
     """Geofence polygons in lon/lat: the field outline grown by ``margin_m`` (one cell by default).
 
     The margin keeps every waypoint (a cell centre, which the rasteriser may place slightly outside the
@@ -53,7 +94,8 @@ def fence_lonlat(grid: FieldGrid, margin_m: float | None = None) -> list[Any]:
     for autopilots' fence storage.
     """
     margin = grid.cell_size_m if margin_m is None else float(margin_m)
-    grown = grid.outline_m().buffer(margin, join_style="mitre")
+    outline = field_outline_m(grid) if outline_m is None else outline_m
+    grown = outline.buffer(margin, join_style="mitre")
     grown = grown.simplify(FENCE_SIMPLIFY_CELLS * grid.cell_size_m, preserve_topology=True)
     geom = to_lonlat(grid, grown)
     return [shapely.orient_polygons(p, exterior_cw=True) for p in polygons(geom)]

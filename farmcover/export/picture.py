@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import io
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from farmcover.export.geometry import polygons
+from farmcover.export.geometry import field_outline_m, polygons
 from farmcover.export.mission import Mission, format_duration
 from farmcover.export.palette import drone_rgb
 from farmcover.field.grid import FieldGrid
@@ -45,6 +46,7 @@ def render_png(
     missions: Sequence[Mission],
     title: str,
     regions: NDArray[np.int32] | None = None,
+    outline_m: Any = None,
 ) -> bytes:
     """PNG bytes of the plan; ``regions`` defaults to :func:`first_visitor` of the paths."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -78,7 +80,7 @@ def render_png(
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     ax.imshow(rgba, extent=(0, w * s, -h * s, 0), interpolation="nearest", origin="upper")
-    outline = grid.outline_m()
+    outline = field_outline_m(grid) if outline_m is None else outline_m
     for poly in polygons(outline):
         for ring in [poly.exterior, *poly.interiors]:
             xy = np.asarray(ring.coords)

@@ -28,7 +28,7 @@ from farmcover.errors import ExportError
 from farmcover.export.csv_table import render_csv
 from farmcover.export.files import prepare_out_dir, safe_stem, write_all
 from farmcover.export.geojson import render_geojson
-from farmcover.export.geometry import fence_lonlat, field_lonlat
+from farmcover.export.geometry import fence_lonlat, field_lonlat, field_outline_m
 from farmcover.export.kml import render_kml
 from farmcover.export.mission import Mission, mission_from_path
 from farmcover.export.qgc import FIRMWARE, render_plan, render_wpl
@@ -115,8 +115,9 @@ def render_files(
         raise ExportError(f"--firmware: unknown firmware {firmware!r} (choose from {','.join(FIRMWARE)})")
     stem = plan.stem
     grid = plan.grid
-    field_polys = field_lonlat(grid) if {"kml", "geojson"} & set(formats) else []
-    fence = fence_lonlat(grid) if "plan" in formats else []
+    outline = field_outline_m(grid)
+    field_polys = field_lonlat(grid, outline) if {"kml", "geojson"} & set(formats) else []
+    fence = fence_lonlat(grid, outline_m=outline) if "plan" in formats else []
     renderers: dict[str, Callable[[Sequence[Mission]], bytes]] = {
         "kml": lambda ms: render_kml(field_polys, ms, plan.name),
         "geojson": lambda ms: render_geojson(field_polys, ms, plan.name),
@@ -142,7 +143,7 @@ def render_files(
             title = f"{plan.name}: {len(plan.missions)} drone(s)" + (
                 f", {plan.planner}" if plan.planner else ""
             )
-            files[f"{stem}.png"] = render_png(grid, plan.paths, plan.missions, title, plan.regions)
+            files[f"{stem}.png"] = render_png(grid, plan.paths, plan.missions, title, plan.regions, outline)
     return files
 
 
