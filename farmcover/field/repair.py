@@ -59,6 +59,13 @@ def repair_polygonal(geom: Any, label: str) -> tuple[Any, list[str], float]:
     work = polygonal[0] if len(polygonal) == 1 else shapely.MultiPolygon(polygonal)
     raw_area = float(shapely.area(work))
 
+    collapsed = sum(
+        1
+        for p in polygonal
+        if shapely.area(shapely.make_valid(p, method="structure", keep_collapsed=False)) == 0
+    )
+    if collapsed:
+        notes.append(f"dropped {collapsed} zero-area part(s)")
     if not shapely.is_valid(work):
         reason = shapely.is_valid_reason(work)
         fixed = shapely.make_valid(work, method="structure", keep_collapsed=False)
