@@ -99,7 +99,7 @@ def render_png(
                 [],
                 color=colour,
                 lw=2,
-                label=f"drone {m.drone}: {m.length_m:.0f} m, {format_duration(m.est_time_s)}",
+                label=f"drone {m.drone}: {m.length_m:,.0f} m, {format_duration(m.est_time_s)}",
             )
         )
     ax.set_aspect("equal")

@@ -170,3 +170,30 @@ def test_real_field_waypoints_inside_field_plus_one_cell(scenarios_dir: Path, tm
         assert len(items) == missions.missions[i].n_waypoints + 3
     feats = json.loads((out / "two_drones.geojson").read_text())["features"]
     assert [f["properties"]["kind"] for f in feats] == ["field", "mission", "mission"]
+
+
+def test_field_with_holes_fence_and_waypoints(shared_data: Path, tmp_path: Path) -> None:
+    """A real ISOXML field with three holes: no waypoint in a hole, every waypoint inside field + one cell."""
+    scenario = tmp_path / "holes.yaml"
+    taskdata = shared_data / "fields" / "isoxml" / "isoxmldotnet-generated-with-holes" / "TASKDATA.XML"
+    scenario.write_text(
+        f"name: holes\nfield: {{path: {taskdata}, feature: 1}}\ncell: {{size_m: 15}}\nfleet: {{count: 3}}\n"
+    )
+    sc = load_scenario(scenario)
+    grid = build_grid(sc)
+    field = grid.outline_m()
+    assert len(list(field.interiors)) == 3
+    out = tmp_path / "o"
+    assert main(["plan", str(scenario), "--out", str(out), "--format", "plan"]) == 0
+    allowed = field.buffer(grid.cell_size_m, join_style="mitre")
+    holes = shapely.union_all([shapely.Polygon(h) for h in field.interiors])
+    for i in range(3):
+        doc = json.loads((out / f"holes_drone{i}.plan").read_text())
+        pts = np.array([it["params"][4:6] for it in doc["mission"]["items"] if it["command"] == 16])
+        x, y = grid.lonlat_to_xy(pts[:, 1], pts[:, 0])
+        assert shapely.contains_xy(allowed, x, y).all()
+        assert not shapely.intersects_xy(holes, x, y).any()
+        assert not shapely.LineString(np.column_stack([x, y])).intersects(holes)  # no leg crosses a hole
+        fence = doc["geoFence"]["polygons"]
+        assert [p["inclusion"] for p in fence].count(True) == 1
+        assert [p["inclusion"] for p in fence].count(False) == 3  # the holes are wider than two cells
