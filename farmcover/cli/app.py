@@ -53,7 +53,8 @@ _register()
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit status (2 for user errors)."""
     try:
-        app(args=argv, standalone_mode=False)
+        # with standalone_mode=False click returns a typer.Exit's code instead of raising it
+        code = app(args=argv, standalone_mode=False)
     except FarmcoverError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -72,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {exc.format_message()}", file=sys.stderr)
             return int(exc.exit_code)
         raise
-    return 0
+    return code if isinstance(code, int) else 0
 
 
 if __name__ == "__main__":

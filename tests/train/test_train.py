@@ -127,7 +127,9 @@ def test_kill_9_then_resume_continues_from_last_checkpoint(tiny, tiny_path: Path
     # optimizer state came back: Adam's step counter continues from the checkpoint's
     steps_before = max(int(s["step"]) for s in saved_optimizer["state"].values())
     steps_after = max(int(s["step"]) for s in _optimizer_state(result.model_path)["state"].values())
-    assert steps_after == steps_before + 2 * 4  # one update of 512 steps × 2 rollouts, 4 epochs × 1 minibatch
+    # 2 updates of 512 steps, each 4 epochs × 2 minibatches of 256 (a fresh optimizer would read 16)
+    assert steps_before == last_steps // 512 * 8
+    assert steps_after == steps_before + 2 * 4 * 2
     info = json.loads((out / "run.json").read_text())
     assert [s["from_timesteps"] for s in info["starts"]] == [0, last_steps]
 
