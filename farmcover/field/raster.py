@@ -168,15 +168,22 @@ def fraction_map(geom: Any, x0: float, y0: float, s: float, rows: int, cols: int
     rr, cc = np.nonzero(touched)
     if rr.size == 0:
         return frac
-    # one strip per row keeps each intersection small even for large fields
+    # clip to bands of rows, then to one strip per row: each intersection stays small even for large fields
     starts = np.flatnonzero(np.r_[True, rr[1:] != rr[:-1]])
     ends = np.r_[starts[1:], rr.size]
     area = s * s
     xmax = x0 + cols * s
+    band_rows = 32
+    band_id = -1
+    band: Any = None
     for a, b in zip(starts, ends, strict=True):
         r = int(rr[a])
+        if r // band_rows != band_id:
+            band_id = r // band_rows
+            btop = y0 - band_id * band_rows * s
+            band = shapely.clip_by_rect(geom, x0, btop - band_rows * s, xmax, btop)
         ytop = y0 - r * s
-        strip = shapely.clip_by_rect(geom, x0, ytop - s, xmax, ytop)
+        strip = shapely.clip_by_rect(band, x0, ytop - s, xmax, ytop)
         if shapely.is_empty(strip):
             frac[r, cc[a:b]] = 0.0
             continue

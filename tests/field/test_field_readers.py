@@ -176,3 +176,17 @@ def test_zip_member_path_escape_is_refused(tmp_path: Path) -> None:
         zf.writestr("../../evil.shp", b"x" * 200)
     with pytest.raises(FieldImportError, match="unsafe path"):
         read_field(z)
+
+
+def test_no_fly_blocks_every_cell_it_touches(tmp_path: Path) -> None:
+    # a no-fly strip over the western half of column 0 of the 4×4 grid (10 m cells) blocks the whole column
+    nf = tmp_path / "nofly.wkt"
+    nf.write_text(
+        "SRID=32632;POLYGON ((499990 5759990, 500005 5759990, 500005 5760050, "
+        "499990 5760050, 499990 5759990))"
+    )
+    for rule in ("centre", "fraction"):
+        g = grid_from_file(DATA / "square-with-hole-utm32.wkt", cell_size_m=10.0, no_fly=[nf], cell_rule=rule)
+        assert not g.free[:, 0].any() and g.blocked[:, 0].all()
+        assert g.n_free == 12 - 4 and int(g.blocked.sum()) == 4 + 4
+        assert g.info["no_fly"][0]["source"] == str(nf)
