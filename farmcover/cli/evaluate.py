@@ -18,8 +18,21 @@ def make_policy(scenario: Any, planner: str | None, **options: Any) -> Any:
     from farmcover.errors import PlanningError
     from farmcover.planners import get_planner
 
+    if options.get("policy") is not None:
+        if planner is not None:
+            raise PlanningError("evaluate: give either --policy PATH or --planner NAME, not both")
+        from farmcover.train.load import LearnedPolicy
+
+        return LearnedPolicy.from_file(
+            scenario,
+            options["policy"],
+            trust_model=bool(options.get("trust_model", False)),
+            deterministic=scenario.evaluation.deterministic,
+        )
     if planner is None:
-        raise PlanningError("evaluate: give --planner NAME (--planner list prints the names)")
+        raise PlanningError(
+            "evaluate: give --planner NAME or --policy PATH (--planner list prints the names)"
+        )
     return get_planner(planner)
 
 
@@ -54,6 +67,12 @@ def evaluate(
     episodes: int | None = typer.Option(None, "--episodes", min=1, help="Episodes (evaluation.episodes)."),
     seed: int | None = typer.Option(None, "--seed", help="Seed of the first episode (evaluation.seed)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),
+    policy_path: Path | None = typer.Option(
+        None, "--policy", help="Trained policy zip (loaded weights-only unless --trust-model)."
+    ),
+    trust_model: bool = typer.Option(
+        False, "--trust-model", help="Load --policy with PPO.load (unpickles it: only for your own files)."
+    ),
 ) -> None:
     """Evaluate a planner on fixed seeds: steps to full coverage, completion, revisits, collisions."""
     from farmcover.config import load_scenario
@@ -67,10 +86,11 @@ def evaluate(
     if scenario is None:
         raise ScenarioError("evaluate: give a scenario file")
     sc = load_scenario(scenario)
-    policy = make_policy(sc, planner)
+    policy = make_policy(sc, planner, policy=policy_path, trust_model=trust_model)
     n = episodes if episodes is not None else sc.evaluation.episodes
     s = seed if seed is not None else sc.evaluation.seed
-    report(sc, policy, str(planner), n, s, as_json)
+    label = str(planner) if policy_path is None else f"policy {policy_path}"
+    report(sc, policy, label, n, s, as_json)
 
 
 def register(app: typer.Typer) -> None:
