@@ -10,8 +10,9 @@ against the shadow of ``t + 1`` (see :mod:`farmcover.sim.core`).
 ``none``
     No shadow ever.
 ``static``
-    A fixed mask: ``clouds.cells`` (``[row, col]``) and ``clouds.polygons`` (shadow polygons in the
-    field's CRS, rasterised with the field's cell rule when the field importer provides it).
+    A fixed mask: ``clouds.cells`` (``[row, col]``) and ``clouds.polygons`` (shadow polygon files in any
+    format and CRS the field importer reads, reprojected to the field's CRS; a cell is shadowed when its
+    centre lies strictly inside a polygon, the rasteriser's ``centre`` rule).
 ``grid`` (the source study)
     ``clouds.count`` single-cell obstacles. At reset they are placed on distinct free cells that are no
     drone's start cell, chosen uniformly (a partial Fisher–Yates shuffle of the candidate cells in row-major
@@ -132,17 +133,29 @@ class StaticClouds(CloudModel):
 
 
 def _rasterise_polygons(paths: list[str], grid: FieldGrid, scenario: Scenario | None) -> NDArray[np.bool_]:
-    """Cells whose centre lies inside any of the shadow polygons (files in the field's CRS or lon/lat)."""
-    try:
-        from farmcover.field.pipeline import polygons_mask  # type: ignore[attr-defined]
-    except ImportError:
+    """Cells whose centre lies strictly inside any shadow polygon (files in any CRS the importer reads).
+
+    The polygons go through the field importer (read, repair, reproject to the grid's CRS) and the
+    field's centre rasteriser, so a shadow polygon is placed exactly as a field of the same outline would be.
+    """
+    from farmcover.field.pipeline import read_field
+    from farmcover.field.project import parse_crs, transform_geom
+    from farmcover.field.raster import centre_mask
+
+    if grid.crs is None:
         raise ScenarioError(
-            "clouds.polygons: reading shadow polygon files needs the field importer "
-            "(farmcover.field.pipeline.polygons_mask), which is not available; list the cells in "
-            "clouds.cells instead"
-        ) from None
-    files = [scenario.resolve(p) if scenario is not None else p for p in paths]
-    return np.asarray(polygons_mask(files, grid), dtype=bool)
+            f"clouds.polygons: the field {grid.name} has no geographic reference, so shadow polygons cannot "
+            "be placed; give the inline grid an 'origin_lonlat' or list the cells in clouds.cells"
+        )
+    rows, cols = grid.shape
+    mask = np.zeros((rows, cols), dtype=bool)
+    dst = parse_crs(grid.crs)
+    for rel in paths:
+        path = scenario.resolve(rel) if scenario is not None else rel
+        shape = read_field(path)
+        geom = transform_geom(shape.geometry(), parse_crs(shape.crs_in), dst)
+        mask |= centre_mask(geom, grid.x0_m, grid.y0_m, grid.cell_size_m, rows, cols)
+    return mask
 
 
 class GridClouds(CloudModel):

@@ -133,6 +133,10 @@ class WindClouds(CloudModel):
         self.ct = np.ones(shape)
         self.st = np.zeros(shape)
         self.alive = np.zeros(shape, dtype=bool)
+        # cloud steps since reset, and a counter of resets, to keep time_available up to date cheaply
+        self.tick = np.zeros(batch_size, dtype=np.int64)
+        self.epoch = np.zeros(batch_size, dtype=np.int64)
+        self._ta_cache: dict[int, tuple[NDArray[np.int32], NDArray[np.int64], NDArray[np.int64]]] = {}
 
     def _state(self) -> tuple[Any, ...]:
         return (self.x0, self.y0, self.age, self.ox, self.oy, self.dvx, self.dvy,
@@ -141,9 +145,12 @@ class WindClouds(CloudModel):
     # ------------------------------------------------------------------ dynamics
     def reset(self, ids: NDArray[np.int64], rng: BatchRng, starts: NDArray[np.int64]) -> None:
         _wind_reset(ids, self.params, *self._state(), rng.buf, rng.pos, self.shadow)  # type: ignore[call-arg]
+        self.tick[ids] = 0
+        self.epoch[ids] += 1
 
     def advance(self, ids: NDArray[np.int64], t: NDArray[np.int64], rng: BatchRng) -> None:
         _wind_advance(ids, self.params, *self._state(), rng.buf, rng.pos, self.shadow)  # type: ignore[call-arg]
+        self.tick[ids] += 1
 
     # ------------------------------------------------------------------ forecast
     def shadow_forecast(self, steps: int, t: NDArray[np.int64]) -> NDArray[np.float32]:
@@ -153,11 +160,34 @@ class WindClouds(CloudModel):
         return out.astype(np.float32)
 
     def time_available(self, horizon: int, t: NDArray[np.int64]) -> NDArray[np.int32]:
+        """First shadowed step per cell, solved per cloud (constant velocity: a quadratic in s).
+
+        Within ``forecast_horizon + 1`` steps the result is exact, so it is kept per horizon and brought
+        forward by one step at a time (counts down, the new last step painted, cells whose shadow just
+        ended solved again); any other case is solved from scratch. Both give the same numbers.
+        """
         if self.stochastic:
             return super().time_available(horizon, t)
-        out = np.full((self.B, self.H, self.W), horizon, dtype=np.int32)
-        _wind_time_available(self.params, *self._state(), int(horizon), out)  # type: ignore[call-arg]
-        return out
+        h = int(horizon)
+        if h > self.cfg.forecast_horizon + 1:
+            out = np.full((self.B, self.H, self.W), h, dtype=np.int32)
+            _wind_ta(np.full(self.B, 2, dtype=np.int64), self.params, *self._state(), self.shadow, h, out)  # type: ignore[call-arg]
+            return out
+        if h not in self._ta_cache:
+            if len(self._ta_cache) >= 4:
+                self._ta_cache.pop(next(iter(self._ta_cache)))
+            self._ta_cache[h] = (
+                np.full((self.B, self.H, self.W), h, dtype=np.int32),
+                np.full(self.B, -2, dtype=np.int64),
+                np.full(self.B, -1, dtype=np.int64),
+            )
+        ta, tick, epoch = self._ta_cache[h]
+        same = epoch == self.epoch
+        mode = np.where(same & (tick == self.tick), 0, np.where(same & (tick == self.tick - 1), 1, 2))
+        _wind_ta(mode.astype(np.int64), self.params, *self._state(), self.shadow, h, ta)  # type: ignore[call-arg]
+        tick[:] = self.tick
+        epoch[:] = self.epoch
+        return ta.copy()
 
     # ------------------------------------------------------------------ metres in and out
     def set_clouds(
@@ -188,6 +218,7 @@ class WindClouds(CloudModel):
         self.ct[b, :n] = np.sin(rad)
         self.st[b, :n] = -np.cos(rad)
         self.alive[b, :n] = True
+        self.epoch[b] += 1
         _wind_paint(np.array([b], dtype=np.int64), *self._state(), self.shadow)  # type: ignore[call-arg]
 
     def clouds_m(self, b: int) -> dict[str, NDArray[np.float64]]:
@@ -211,12 +242,13 @@ class WindClouds(CloudModel):
 
 
 @numba.njit(cache=True, inline="always")
-def _inside(x: float, y: float, px: float, py: float, a: float, bb: float, ct: float, st: float) -> bool:
+def _inside(x: float, y: float, px: float, py: float, ia: float, ib: float, ct: float, st: float) -> bool:
+    """Centre ``(x, y)`` inside the ellipse at ``(px, py)`` with ``ia = 1/a²``, ``ib = 1/b²``."""
     dx = x - px
     dy = y - py
     u = dx * ct + dy * st
     w = dy * ct - dx * st
-    return u * u / (a * a) + w * w / (bb * bb) <= 1.0
+    return u * u * ia + w * w * ib <= 1.0
 
 
 @numba.njit(cache=True)
@@ -228,10 +260,12 @@ def _paint_ellipse(mask, px, py, a, bb, ct, st):
     c1 = min(W - 1, math.floor(px + ex - 0.5 + 1e-9))
     r0 = max(0, math.ceil(py - ey - 0.5 - 1e-9))
     r1 = min(H - 1, math.floor(py + ey - 0.5 + 1e-9))
+    ia = 1.0 / (a * a)
+    ib = 1.0 / (bb * bb)
     for r in range(r0, r1 + 1):
         y = r + 0.5
         for c in range(c0, c1 + 1):
-            if not mask[r, c] and _inside(c + 0.5, y, px, py, a, bb, ct, st):
+            if not mask[r, c] and _inside(c + 0.5, y, px, py, ia, ib, ct, st):
                 mask[r, c] = True
 
 
@@ -367,17 +401,119 @@ def _wind_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, out):
 
 
 @numba.njit(cache=True)
-def _wind_time_available(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, horizon, out):
-    """First step s in [0, horizon) at which each cell centre is inside a constant-velocity ellipse.
+def _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, horizon, out):
+    """First step s in [0, horizon) at which each cell centre of env ``b`` is inside a moving ellipse.
 
-    Solves the quadratic |M(p − c − s v)|² ≤ 1 for the interval of s, then confirms the integer candidate
-    with the very test the step uses, so the result agrees with stepping exactly.
+    Solves |M(p − c − s v)|² ≤ 1 for the interval of s on the cells of each cloud's swept bounding box,
+    then confirms the integer candidate with the very test the step uses, so the result agrees with
+    stepping exactly. ``out[b]`` must hold ``horizon`` (or smaller earlier results) on entry.
     """
-    B, H, W = out.shape
+    H, W = out.shape[1], out.shape[2]
     vx = p[_VX]
     vy = p[_VY]
     last = horizon - 1
-    for b in range(B):
+    for k in range(x0.shape[1]):
+        if not alive[b, k]:
+            continue
+        A = a[b, k]
+        Bb = b_[b, k]
+        cth = ct[b, k]
+        sth = st[b, k]
+        px = x0[b, k] + age[b, k] * vx + ox[b, k]
+        py = y0[b, k] + age[b, k] * vy + oy[b, k]
+        ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2)
+        ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2)
+        c0 = max(0, math.ceil(min(px, px + last * vx) - ex - 0.5 - 1e-9))
+        c1 = min(W - 1, math.floor(max(px, px + last * vx) + ex - 0.5 + 1e-9))
+        r0 = max(0, math.ceil(min(py, py + last * vy) - ey - 0.5 - 1e-9))
+        r1 = min(H - 1, math.floor(max(py, py + last * vy) + ey - 0.5 + 1e-9))
+        for r in range(r0, r1 + 1):
+            for c in range(c0, c1 + 1):
+                best = out[b, r, c]
+                if best > 0:
+                    out[b, r, c] = _hit_time(
+                        c + 0.5, r + 0.5, b, k, 0, best, vx, vy, x0, y0, age, ox, oy, A, Bb, cth, sth
+                    )
+
+
+@numba.njit(cache=True, inline="always")
+def _hit_time(xc, yc, b, k, lo, best, vx, vy, x0, y0, age, ox, oy, A, Bb, cth, sth):
+    """Smallest integer s in [lo, best) with the centre inside cloud k at step s; ``best`` if none."""
+    ia = 1.0 / (A * A)
+    ib = 1.0 / (Bb * Bb)
+    dx = xc - (x0[b, k] + age[b, k] * vx + ox[b, k])
+    dy = yc - (y0[b, k] + age[b, k] * vy + oy[b, k])
+    U = dx * cth + dy * sth
+    V = dy * cth - dx * sth
+    gamma = U * U * ia + V * V * ib - 1.0
+    vu = vx * cth + vy * sth
+    vw = vy * cth - vx * sth
+    alpha = vu * vu * ia + vw * vw * ib
+    if alpha < 1e-18:
+        if gamma > 1e-9:
+            return best
+        cand = 0
+    else:
+        beta = U * vu * ia + V * vw * ib
+        disc = beta * beta - alpha * gamma
+        if disc < -1e-9:
+            return best
+        root = math.sqrt(max(disc, 0.0))
+        if beta + root < -1e-4 * alpha:  # the whole crossing lies in the past
+            return best
+        # ceil of the entry time, with a margin for rounding near tangency
+        cand = max(0, math.ceil((beta - root) / alpha - 1e-4))
+    for s in range(max(cand, lo), min(cand + 2, best)):
+        qx = x0[b, k] + (age[b, k] + s) * vx + ox[b, k]
+        qy = y0[b, k] + (age[b, k] + s) * vy + oy[b, k]
+        if _inside(xc, yc, qx, qy, ia, ib, cth, sth):
+            return s
+    return best
+
+
+@numba.njit(cache=True)
+def _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow, horizon, ta):
+    """Bring env ``b``'s exact time-available map forward by one cloud step (see ``time_available``)."""
+    H, W = ta.shape[1], ta.shape[2]
+    vx = p[_VX]
+    vy = p[_VY]
+    last = horizon - 1
+    redo = False
+    for r in range(H):
+        for c in range(W):
+            v = ta[b, r, c]
+            if shadow[b, r, c]:
+                ta[b, r, c] = 0
+            elif v <= 1:
+                ta[b, r, c] = -(horizon + 1)  # its shadow just ended: when is the next one?
+                redo = True
+            elif v < horizon:
+                ta[b, r, c] = v - 1
+    if last >= 1:
+        # the step that just came into view: cells still at `horizon` shadowed then get `last`
+        for k in range(x0.shape[1]):
+            if not alive[b, k]:
+                continue
+            A = a[b, k]
+            Bb = b_[b, k]
+            cth = ct[b, k]
+            sth = st[b, k]
+            ia = 1.0 / (A * A)
+            ib = 1.0 / (Bb * Bb)
+            px = x0[b, k] + (age[b, k] + last) * vx + ox[b, k]
+            py = y0[b, k] + (age[b, k] + last) * vy + oy[b, k]
+            ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2)
+            ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2)
+            c0 = max(0, math.ceil(px - ex - 0.5 - 1e-9))
+            c1 = min(W - 1, math.floor(px + ex - 0.5 + 1e-9))
+            r0 = max(0, math.ceil(py - ey - 0.5 - 1e-9))
+            r1 = min(H - 1, math.floor(py + ey - 0.5 + 1e-9))
+            for r in range(r0, r1 + 1):
+                for c in range(c0, c1 + 1):
+                    if ta[b, r, c] == horizon and _inside(c + 0.5, r + 0.5, px, py, ia, ib, cth, sth):
+                        ta[b, r, c] = last
+    if redo:
+        # cells marked −(best + 1): solve them cloud by cloud, only inside each cloud's swept box
         for k in range(x0.shape[1]):
             if not alive[b, k]:
                 continue
@@ -389,53 +525,30 @@ def _wind_time_available(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive,
             py = y0[b, k] + age[b, k] * vy + oy[b, k]
             ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2)
             ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2)
-            xa = min(px, px + last * vx)
-            xb = max(px, px + last * vx)
-            ya = min(py, py + last * vy)
-            yb = max(py, py + last * vy)
-            c0 = max(0, math.ceil(xa - ex - 0.5 - 1e-9))
-            c1 = min(W - 1, math.floor(xb + ex - 0.5 + 1e-9))
-            r0 = max(0, math.ceil(ya - ey - 0.5 - 1e-9))
-            r1 = min(H - 1, math.floor(yb + ey - 0.5 + 1e-9))
-            if c0 > c1 or r0 > r1:
-                continue
-            vu = vx * cth + vy * sth
-            vw = vy * cth - vx * sth
-            ia = 1.0 / (A * A)
-            ib = 1.0 / (Bb * Bb)
-            alpha = vu * vu * ia + vw * vw * ib
+            c0 = max(0, math.ceil(min(px, px + last * vx) - ex - 0.5 - 1e-9))
+            c1 = min(W - 1, math.floor(max(px, px + last * vx) + ex - 0.5 + 1e-9))
+            r0 = max(0, math.ceil(min(py, py + last * vy) - ey - 0.5 - 1e-9))
+            r1 = min(H - 1, math.floor(max(py, py + last * vy) + ey - 0.5 + 1e-9))
             for r in range(r0, r1 + 1):
-                yc = r + 0.5
                 for c in range(c0, c1 + 1):
-                    best = out[b, r, c]
-                    if best == 0:
-                        continue
-                    xc = c + 0.5
-                    dx = xc - px
-                    dy = yc - py
-                    U = dx * cth + dy * sth
-                    V = dy * cth - dx * sth
-                    gamma = U * U * ia + V * V * ib - 1.0
-                    if alpha < 1e-18:
-                        if gamma > 1e-9:
-                            continue
-                        cand = 0
-                    else:
-                        beta = U * vu * ia + V * vw * ib
-                        disc = beta * beta - alpha * gamma
-                        if disc < -1e-9:
-                            continue
-                        root = math.sqrt(max(disc, 0.0))
-                        s2 = (beta + root) / alpha
-                        if s2 < -1e-6:
-                            continue
-                        s1 = (beta - root) / alpha
-                        cand = max(0, math.ceil(s1))
-                    for s in range(max(0, cand - 1), cand + 2):
-                        if s >= best:
-                            break
-                        qx = x0[b, k] + (age[b, k] + s) * vx + ox[b, k]
-                        qy = y0[b, k] + (age[b, k] + s) * vy + oy[b, k]
-                        if _inside(xc, yc, qx, qy, A, Bb, cth, sth):
-                            out[b, r, c] = s
-                            break
+                    v = ta[b, r, c]
+                    if v < 0:
+                        hit = _hit_time(
+                            c + 0.5, r + 0.5, b, k, 1, -v - 1, vx, vy, x0, y0, age, ox, oy, A, Bb, cth, sth
+                        )
+                        ta[b, r, c] = -(hit + 1)
+        for r in range(H):
+            for c in range(W):
+                if ta[b, r, c] < 0:
+                    ta[b, r, c] = -ta[b, r, c] - 1
+
+
+@numba.njit(cache=True)
+def _wind_ta(mode, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, shadow, horizon, ta):
+    """Time available of every env: ``mode[b]`` 0 keeps, 1 steps forward by one, 2 solves afresh."""
+    for b in range(ta.shape[0]):
+        if mode[b] == 1 and horizon > 1:
+            _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow, horizon, ta)
+        elif mode[b] != 0:
+            ta[b] = horizon
+            _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, horizon, ta)

@@ -133,3 +133,23 @@ def test_shadow_fraction_is_the_target_on_average(model: str) -> None:
         sim.step(np.full((32, 1), STAY))
         fractions.append(sim.shadow[:, sim.free].mean())
     assert np.mean(fractions) == pytest.approx(0.25, abs=0.04)
+
+
+def test_time_available_kept_up_to_date_equals_solving_afresh() -> None:
+    kw = {"wind_speed_mps": 9, "wind_from_deg": 200.0, "shadow_fraction": 0.4, "radius_m": (12, 40)}
+    sim = make(16, 16, batch=4, forecast_horizon=12, **kw)
+    sim.reset(seeds=[0, 1, 2, 3])
+    wind = sim.clouds
+    assert isinstance(wind, WindClouds)
+    rng = np.random.default_rng(0)
+    for step in range(80):
+        kept = sim.time_available(9)  # called every step: brought forward incrementally
+        wind._ta_cache.clear()
+        fresh = sim.time_available(9)
+        assert (kept == fresh).all(), f"step {step}"
+        fc = sim.shadow_forecast(8)
+        stacked = np.concatenate([sim.shadow[:, None], fc.astype(bool)], axis=1)
+        assert (fresh == np.where(stacked.any(axis=1), stacked.argmax(axis=1), 9)).all()
+        sim.step(rng.integers(0, 5, size=(4, 1)))
+        if step % 25 == 24:
+            sim.reset(env_ids=[step % 4])

@@ -205,3 +205,41 @@ def test_actions_are_checked() -> None:
         sim.step(np.zeros((1, 2), dtype=np.int64))
     with pytest.raises(ValueError, match=r"0\.\.4"):
         sim.step(np.full((1, 1), 5))
+
+
+def test_static_polygon_shadows_cells_whose_centre_is_inside(tmp_path: Any) -> None:
+    import json
+
+    from farmcover.field.grid import inline_grid
+
+    g = inline_grid(6, 6, cell_size_m=10.0, origin_lonlat=(7.0, 51.0))
+    # a polygon over the centres of cells [1..2, 2..4] (in lon/lat, via the grid's own transform)
+    xs = [g.x0_m + 20.0 + 1.0, g.x0_m + 50.0 - 1.0]
+    ys = [g.y0_m - 30.0 + 1.0, g.y0_m - 10.0 - 1.0]
+    ring = [(xs[0], ys[0]), (xs[1], ys[0]), (xs[1], ys[1]), (xs[0], ys[1]), (xs[0], ys[0])]
+    lon, lat = g.xy_to_lonlat([p[0] for p in ring], [p[1] for p in ring])
+    feature = {
+        "type": "Polygon",
+        "coordinates": [[[float(a), float(b)] for a, b in zip(lon, lat, strict=True)]],
+    }
+    (tmp_path / "cloud.geojson").write_text(
+        json.dumps(
+            {
+                "type": "FeatureCollection",
+                "features": [{"type": "Feature", "properties": {}, "geometry": feature}],
+            }
+        )
+    )
+    sc = scenario(
+        6, 6, grid={"origin_lonlat": [7.0, 51.0]}, fleet={"count": 1, "start": [[5, 5]]},
+        clouds={"model": "static", "polygons": ["cloud.geojson"], "cells": [[5, 0]]},
+    )  # fmt: skip
+    sc._base_dir = tmp_path
+    sim = Sim(sc)
+    sim.reset(seeds=[0])
+    expected = np.zeros((6, 6), dtype=bool)
+    expected[1:3, 2:5] = True
+    expected[5, 0] = True
+    assert (sim.shadow[0] == expected).all()
+    assert (sim.time_available(5)[0] == np.where(expected, 0, 5)).all()
+    assert (sim.shadow_forecast(2)[0] == expected).all()
