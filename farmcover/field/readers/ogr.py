@@ -34,6 +34,7 @@ def _read_raw(path: Path, layer: str | None, encoding: str | None) -> tuple[Any,
         raise
     except (DataSourceError, DataLayerError, pyogrio.errors.FieldError, pyogrio.errors.GeometryError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        first = first.split(";")[0].replace(f"'{path}' ", "").replace(str(path), "the file")
         raise FieldImportError(f"{path}: cannot be read ({first})") from None
     except (ValueError, OSError, RuntimeError) as exc:
         raise FieldImportError(f"{path}: cannot be read ({str(exc).splitlines()[0]})") from None
