@@ -42,7 +42,9 @@ def test_corridor_episode_by_hand(corridor: Path) -> None:
     assert ep.reward == pytest.approx(30.0)  # three new cells at +10
 
 
-def test_cli_json_matches_the_hand_checked_episode(corridor: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_json_matches_the_hand_checked_episode(
+    corridor: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["evaluate", str(corridor), "--planner", "frontier", "--episodes", "2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     for key in KEYS:
@@ -78,7 +80,15 @@ def test_same_seeds_same_result_whatever_the_batch() -> None:
 def test_cli_lists_planners_and_rejects_unknown(corridor: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["evaluate", "--planner", "list"]) == 0
     names = capsys.readouterr().out.split()
-    assert names == ["stc", "partition-stc", "stc-replan", "longest-path", "islands-stc", "frontier", "guided"]
+    assert names == [
+        "stc",
+        "partition-stc",
+        "stc-replan",
+        "longest-path",
+        "islands-stc",
+        "frontier",
+        "guided",
+    ]
     assert main(["evaluate", str(corridor), "--planner", "nope"]) == 2
     assert "unknown planner 'nope'" in capsys.readouterr().err
 

@@ -1,0 +1,228 @@
+"""Longest path under the time-available function (the source study, §3.2).
+
+The time-available function ``a(v)`` (:meth:`farmcover.sim.Sim.time_available`) gives, per cell, the steps
+until it is next shadowed. A path from the drone's cell is *valid* when its i-th cell (i = 1, 2, …) is
+still unshadowed when the drone gets there: ``a(v) > i`` for an uncovered cell (the study writes ``≥ i``
+with the arrival counted from 0), while cells already covered are always valid in the study's sense (they
+need no coverage), so for them only the forecast shadow at the arrival step matters, since the core
+refuses any move into shadow. Among valid simple paths the planner takes the one that covers the most
+uncovered cells, ties broken by fewest turns, then by fewer steps; the drone flies it and re-plans at its
+end (or at once when the next move turns out to be refused).
+
+Finding the longest simple path is NP-hard, so the search is a bounded depth-first search (iterative,
+explicit stack): depth at most ``max_depth``, at most ``budget`` expansions per plan, memoisation of
+states already seen (cell, set of path cells, last direction — the same state always has the same
+future), an optimistic bound (cells so far + steps left) that prunes branches which cannot beat the
+best, and children ordered uncovered-first, straight-first, then by fewest onward moves (Warnsdorff's
+rule), so a long path is found early. Limits: paths are optimal only when the search finishes within the
+budget (grids up to about 6×6, or short horizons); beyond that it is a good path, not the longest. When
+no valid path gains a cell, the drone takes the quickest route to the nearest uncovered cell instead.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from farmcover.planners.base import Navigator, _envs, busy_first_step, moved_to
+from farmcover.planners.gridpaths import count_turns
+from farmcover.sim.actions import STAY, action_towards
+
+_MOVES = ((-1, 0), (1, 0), (0, -1), (0, 1))
+
+
+def longest_path(
+    free: NDArray[np.bool_],
+    covered: NDArray[np.bool_],
+    available: NDArray[np.int32],
+    start: tuple[int, int],
+    *,
+    shade: NDArray[np.bool_] | None = None,
+    blocked: NDArray[np.bool_] | None = None,
+    max_depth: int = 36,
+    budget: int = 4000,
+) -> NDArray[np.int64]:
+    """The valid path from ``start`` covering most uncovered cells (ties: fewest turns, then shortest).
+
+    Args:
+        free: field cells.
+        covered: cells already covered (always valid, but still not enterable in forecast shadow).
+        available: time-available function ``int[H, W]`` (steps until next shadowed).
+        start: the drone's cell (``path[0]``).
+        shade: forecast ``bool[T, H, W]`` (shadow at steps 1..T) used for covered cells; none when omitted.
+        blocked: cells the path must avoid (other drones' plans).
+        max_depth: most steps in the path.
+        budget: most search expansions.
+
+    Returns:
+        ``int64[N, 2]`` cells, ``path[0] == start``; just ``[start]`` when no move is valid.
+    """
+    H, W = free.shape
+    T = 0 if shade is None else shade.shape[0]
+    blk = np.zeros((H, W), bool) if blocked is None else blocked
+    r0, c0 = int(start[0]), int(start[1])
+
+    def valid(r: int, c: int, i: int) -> bool:
+        if not (0 <= r < H and 0 <= c < W) or not free[r, c] or blk[r, c]:
+            return False
+        if covered[r, c]:
+            return shade is None or T == 0 or not shade[min(i, T) - 1, r, c]
+        return bool(available[r, c] > i)
+
+    on = np.zeros((H, W), bool)
+    on[r0, c0] = True
+    path: list[tuple[int, int]] = [(r0, c0)]
+    dirs: list[int] = [-1]
+    new_count = [0]
+    turns = [0]
+    best: tuple[int, int, int] = (0, 0, 0)  # (new, -turns, -len)
+    best_path = list(path)
+    seen: dict[tuple[int, int, int, int], int] = {}
+    mask = [1 << (r0 * W + c0)]
+
+    def children(r: int, c: int, i: int, last: int) -> list[tuple[int, int, int]]:
+        out = []
+        for d, (dr, dc) in enumerate(_MOVES):
+            nr, nc = r + dr, c + dc
+            if 0 <= nr < H and 0 <= nc < W and not on[nr, nc] and valid(nr, nc, i):
+                onward = sum(
+                    1
+                    for er, ec in _MOVES
+                    if 0 <= nr + er < H
+                    and 0 <= nc + ec < W
+                    and not on[nr + er, nc + ec]
+                    and free[nr + er, nc + ec]
+                )
+                out.append((0 if not covered[nr, nc] else 1, 0 if d == last else 1, onward, d, nr, nc))
+        out.sort()
+        return [(d, nr, nc) for *_, d, nr, nc in out]
+
+    n_uncovered = int((free & ~covered & ~blk).sum())
+    stack: list[list[tuple[int, int, int]]] = [children(r0, c0, 1, -1)]
+    expansions = 0
+    while stack and expansions < budget:
+        kids = stack[-1]
+        if not kids:
+            stack.pop()
+            if len(path) > 1:
+                r, c = path.pop()
+                on[r, c] = False
+                mask.pop()
+                d = dirs.pop()
+                turns.pop()
+                new_count.pop()
+            continue
+        d, nr, nc = kids.pop(0)
+        depth = len(path)  # steps after this move
+        bit = mask[-1] | (1 << (nr * W + nc))
+        t = turns[-1] + (1 if dirs[-1] not in (-1, d) else 0)
+        key = (nr, nc, d, bit)
+        if seen.get(key, t + 1) <= t:
+            continue  # the same state was reached before with no more turns: same future, no better
+        seen[key] = t
+        expansions += 1
+        gain = new_count[-1] + (0 if covered[nr, nc] else 1)
+        path.append((nr, nc))
+        on[nr, nc] = True
+        mask.append(bit)
+        dirs.append(d)
+        turns.append(t)
+        new_count.append(gain)
+        score = (gain, -t, -len(path))
+        if score > best:
+            best = score
+            best_path = list(path)
+        # at best every step left gains a cell, and there are only so many uncovered cells
+        bound = gain + min(max_depth - depth, n_uncovered - gain)
+        if depth < max_depth and (bound > best[0] or (bound == best[0] and t < -best[1])):
+            stack.append(children(nr, nc, depth + 1, d))
+        else:
+            stack.append([])
+    return np.array(best_path, dtype=np.int64).reshape(-1, 2)
+
+
+class LongestPathPlanner:
+    """``longest-path``: fly the longest valid path under the time-available function, re-plan at its end."""
+
+    name = "longest-path"
+
+    def __init__(self, max_depth: int = 36, budget: int = 4000, horizon: int = 32) -> None:
+        self.max_depth = int(max_depth)
+        self.budget = int(budget)
+        self.nav = Navigator(horizon=horizon)
+        self.plans: list[list[NDArray[np.int64]]] = []
+        self.ptr: list[list[int]] = []
+        #: number of plans made per env since its reset
+        self.n_plans: NDArray[np.int64] = np.zeros(0, np.int64)
+
+    def reset(self, sim: Any, env_ids: NDArray[np.int64] | None = None) -> None:
+        if len(self.plans) != sim.B:
+            self.plans = [[np.zeros((0, 2), np.int64)] * sim.k for _ in range(sim.B)]
+            self.ptr = [[0] * sim.k for _ in range(sim.B)]
+            self.n_plans = np.zeros(sim.B, np.int64)
+            env_ids = None
+        for b in _envs(sim, env_ids):
+            self.plans[b] = [np.zeros((0, 2), np.int64)] * sim.k
+            self.ptr[b] = [0] * sim.k
+            self.n_plans[b] = 0
+
+    def _claimed(self, b: int, i: int, shape: tuple[int, int]) -> NDArray[np.bool_]:
+        out = np.zeros(shape, bool)
+        for j, plan in enumerate(self.plans[b]):
+            if j != i and len(plan):
+                rest = plan[self.ptr[b][j] :]
+                out[rest[:, 0], rest[:, 1]] = True
+        return out
+
+    def act(self, sim: Any) -> NDArray[np.int64]:
+        if len(self.plans) != sim.B:
+            self.reset(sim)
+        self.nav.prepare(sim)
+        out = np.full((sim.B, sim.k), STAY, dtype=np.int64)
+        free = sim.free
+        avail: NDArray[np.int32] | None = None
+        for b in range(sim.B):
+            if sim.done[b]:
+                continue
+            shade = self.nav.shade(b)
+            pos = sim.pos[b]
+            chosen: list[tuple[int, int]] = []
+            for i in range(sim.k):
+                p = (int(pos[i, 0]), int(pos[i, 1]))
+                busy1 = busy_first_step(pos, i, chosen, free.shape)
+                plan, j = self.plans[b][i], self.ptr[b][i]
+                # advance along the plan when the last move went through
+                if j + 1 < len(plan) and tuple(plan[j + 1]) == p:
+                    j += 1
+                ok = j + 1 < len(plan) and tuple(plan[j]) == p
+                if ok:
+                    nr, nc = int(plan[j + 1, 0]), int(plan[j + 1, 1])
+                    ok = not busy1[nr, nc] and not (shade.shape[0] and shade[0, nr, nc])
+                if not ok:
+                    if avail is None:
+                        avail = sim.time_available(self.nav.horizon)
+                    avoid = busy1 | self._claimed(b, i, free.shape)
+                    plan = longest_path(
+                        free, sim.covered[b], avail[b], p, shade=shade, blocked=avoid,
+                        max_depth=self.max_depth, budget=self.budget,
+                    )  # fmt: skip
+                    self.n_plans[b] += 1
+                    j = 0
+                    if len(plan) < 2 or all(sim.covered[b][plan[1:, 0], plan[1:, 1]]):
+                        plan = np.zeros((0, 2), np.int64)
+                self.plans[b][i], self.ptr[b][i] = plan, j
+                if len(plan) > j + 1:
+                    act = int(action_towards(np.array(p), plan[j + 1]))
+                else:
+                    goal = free & ~sim.covered[b] & ~self._claimed(b, i, free.shape)
+                    if not goal.any():
+                        goal = free & ~sim.covered[b]
+                    act, _, _ = self.nav.nearest(free, sim.covered[b], b, p, goal, busy1)
+                out[b, i] = act
+                chosen.append(moved_to(p, act))
+        return out
+
+
+__all__ = ["LongestPathPlanner", "count_turns", "longest_path"]
