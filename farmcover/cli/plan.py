@@ -31,6 +31,9 @@ def plan(
     firmware: str = typer.Option(
         "px4", "--firmware", help="firmwareType of the .plan: px4, ardupilot, generic."
     ),
+    altitude_step: float = typer.Option(
+        0.0, "--altitude-step", help="Fly drone i this many metres × i higher (separation where paths cross)."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),
 ) -> None:
     """Plan the field's coverage; write missions for QGroundControl, Mission Planner and Google Earth."""
@@ -45,12 +48,14 @@ def plan(
     fmts = parse_formats(formats)  # bad options fail before any planning
     if firmware not in FIRMWARE:
         raise ExportError(f"--firmware: unknown firmware {firmware!r} (choose from {', '.join(FIRMWARE)})")
+    if altitude_step < 0:
+        raise ExportError(f"--altitude-step: must be 0 or more metres (got {altitude_step:g})")
     if out.exists() and not out.is_dir():
         raise ExportError(f"{out}: --out must be a folder, but it is a file")
     sc = load_scenario(scenario)
     grid = build_grid(sc)
     run_seed = sc.evaluation.seed if seed is None else seed
-    missions, planned = plan_missions(sc, grid, planner, run_seed)
+    missions, planned = plan_missions(sc, grid, planner, run_seed, altitude_step_m=altitude_step)
     written = export_missions(missions, prepare_out_dir(out), fmts, firmware=firmware)
 
     rows = [
@@ -60,6 +65,7 @@ def plan(
             "legs": m.legs,
             "length_m": round(m.length_m, 1),
             "est_time_s": round(m.est_time_s, 1),
+            "altitude_m": m.altitude_m,
         }
         for m in missions.missions
     ]
@@ -77,14 +83,13 @@ def plan(
         }
         typer.echo(json.dumps(summary))
         return
-    _print_table(sc.display_name, planned, rows, sc.altitude_m, sc.fleet.speed_mps, written, out)
+    _print_table(sc.display_name, planned, rows, sc.fleet.speed_mps, written, out)
 
 
 def _print_table(
     name: str,
     planned: PlannedPaths,
     rows: list[dict[str, float]],
-    altitude_m: float,
     speed_mps: float,
     written: list[Path],
     out: Path,
@@ -96,10 +101,10 @@ def _print_table(
 
     how = "shadow-free plan" if planned.mode == "static" else f"one episode, seed {planned.info.get('seed')}"
     table = Table(
-        title=f"{name}: {planned.planner} ({how}), {altitude_m:g} m above launch, {speed_mps:g} m/s",
+        title=f"{name}: {planned.planner} ({how}), {speed_mps:g} m/s",
         title_justify="left",
     )
-    for col in ("drone", "waypoints", "legs", "length (m)", "est. flight time"):
+    for col in ("drone", "waypoints", "legs", "length (m)", "altitude (m)", "est. flight time"):
         table.add_column(col, justify="right")
     for r in rows:
         table.add_row(
@@ -107,6 +112,7 @@ def _print_table(
             str(r["waypoints"]),
             str(r["legs"]),
             f"{r['length_m']:,.0f}",
+            f"{r['altitude_m']:g}",
             format_duration(r["est_time_s"]),
         )
     console = Console(soft_wrap=True)

@@ -130,9 +130,16 @@ def plan_paths(
 
 
 def plan_missions(
-    scenario: Scenario, grid: FieldGrid, planner: str = "partition-stc", seed: int = 0
+    scenario: Scenario,
+    grid: FieldGrid,
+    planner: str = "partition-stc",
+    seed: int = 0,
+    *,
+    altitude_step_m: float = 0.0,
 ) -> tuple[MissionSet, PlannedPaths]:
     """Plan (or roll out) every drone's path and turn it into missions at the scenario's altitude and speed.
+
+    ``altitude_step_m`` raises drone ``i`` by ``i · altitude_step_m`` above the scenario's altitude.
 
     Raises:
         ExportError: the grid has no geographic anchor (checked before any planning).
@@ -151,5 +158,6 @@ def plan_missions(
         name=scenario.display_name,
         planner=planner,
         regions=planned.regions,
+        altitude_step_m=altitude_step_m,
     )
     return missions, planned

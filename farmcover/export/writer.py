@@ -93,13 +93,20 @@ def build_missions(
     name: str,
     planner: str = "",
     regions: NDArray[np.int32] | None = None,
+    altitude_step_m: float = 0.0,
 ) -> MissionSet:
-    """Turn one cell path per drone into missions (see :func:`farmcover.export.mission.mission_from_path`)."""
+    """Turn one cell path per drone into missions (see :func:`farmcover.export.mission.mission_from_path`).
+
+    Drone ``i`` flies at ``altitude_m + i · altitude_step_m`` (vertical separation between drones whose paths
+    cross).
+    """
     if not paths:
         raise ExportError(f"{name}: no drone paths to export")
+    if altitude_step_m < 0:
+        raise ExportError(f"--altitude-step: must be 0 or more metres (got {altitude_step_m:g})")
     checked = [np.asarray(p, dtype=np.int64).reshape(-1, 2) for p in paths]
     missions = [
-        mission_from_path(grid, p, altitude_m=altitude_m, speed_mps=speed_mps, drone=i)
+        mission_from_path(grid, p, altitude_m=altitude_m + i * altitude_step_m, speed_mps=speed_mps, drone=i)
         for i, p in enumerate(checked)
     ]
     return MissionSet(

@@ -52,7 +52,7 @@ def test_plan_writes_missions_that_cover_the_field(anchored: Path, tmp_path: Pat
     out = tmp_path / "missions"
     assert main(["plan", str(anchored), "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "partition-stc (shadow-free plan), 40 m above launch, 5 m/s" in text
+    assert "partition-stc (shadow-free plan), 5 m/s" in text
     assert "drone_0" in text and "drone_1" in text and "coverage 100.0 %" in text
     stem = "anchored_field"
     expected = {
@@ -71,8 +71,12 @@ def test_plan_writes_missions_that_cover_the_field(anchored: Path, tmp_path: Pat
 
 def test_plan_json_summary_and_format_choice(anchored: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "m"
-    assert main(["plan", str(anchored), "--out", str(out), "--format", "wpl", "--json"]) == 0
+    args = ["plan", str(anchored), "--out", str(out), "--format", "wpl", "--json", "--altitude-step", "5"]
+    assert main(args) == 0
     summary = json.loads(capsys.readouterr().out)
+    assert [d["altitude_m"] for d in summary["drones"]] == [40.0, 45.0]
+    rows = (out / "anchored_field_drone1.waypoints").read_text().splitlines()
+    assert {r.split("\t")[10] for r in rows[2:] if r.split("\t")[3] == "16"} == {"45.000000"}
     assert (
         summary["planner"] == "partition-stc" and summary["mode"] == "static" and summary["coverage"] == 1.0
     )
@@ -91,6 +95,7 @@ def test_plan_json_summary_and_format_choice(anchored: Path, tmp_path: Path, cap
         (["--format", "plan,shp"], "--format: unknown format 'shp'"),
         (["--planner", "teleport"], "--planner: unknown planner 'teleport'"),
         (["--firmware", "betaflight"], "--firmware: unknown firmware 'betaflight'"),
+        (["--altitude-step", "-5"], "--altitude-step: must be 0 or more metres (got -5)"),
     ],
 )
 def test_bad_options_are_one_line_errors(anchored: Path, tmp_path: Path, capsys, args, message) -> None:
@@ -197,3 +202,36 @@ def test_field_with_holes_fence_and_waypoints(shared_data: Path, tmp_path: Path)
         fence = doc["geoFence"]["polygons"]
         assert [p["inclusion"] for p in fence].count(True) == 1
         assert [p["inclusion"] for p in fence].count(False) == 3  # the holes are wider than two cells
+
+
+SHADOWED = """
+name: shadowed
+field:
+  grid: {rows: 8, cols: 9, blocked: [[3, 2], [3, 3]], origin_lonlat: [5.66, 51.99]}
+cell: {size_m: 10}
+fleet: {count: 2, speed_mps: 5}
+clouds: {model: grid, count: 4}
+"""
+
+
+def test_rolled_out_planner_plays_the_evaluated_episode(tmp_path: Path) -> None:
+    """The frontier mission replays exactly the episode ``farmcover evaluate --seed 4`` scores first."""
+    from farmcover.evaluate.rollout import rollout
+    from farmcover.planners import get_planner
+
+    p = tmp_path / "shadowed.yaml"
+    p.write_text(SHADOWED)
+    sc = load_scenario(p)
+    grid = build_grid(sc)
+    planned = plan_paths(sc, grid, "frontier", seed=4)
+    (episode,) = rollout(sc, get_planner("frontier"), 1, seed=4, grid=grid)
+    assert planned.mode == "rollout"
+    assert planned.coverage == episode.coverage
+    assert planned.info["steps"] == episode.steps
+    for path in planned.paths:
+        assert (np.abs(np.diff(path, axis=0)).sum(axis=1) <= 1).all()
+        assert grid.free[path[:, 0], path[:, 1]].all()
+    missions, _ = plan_missions(sc, grid, "frontier", seed=4)
+    for m, path in zip(missions.missions, planned.paths, strict=True):
+        # every recorded step is flown or held: moves × step time + holds = steps × step time
+        assert m.length_m / 10 + m.hold_s.sum() / 2 == pytest.approx(len(path) - 1)
