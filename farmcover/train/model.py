@@ -85,9 +85,18 @@ def ppo_kwargs(scenario: Scenario) -> dict[str, Any]:
     for key in ("learning_rate", "clip_range", "gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm"):
         if key in kwargs and not isinstance(kwargs[key], int | float):
             raise ScenarioError(f"{where}: training.ppo.{key}: must be a number (got {kwargs[key]!r})")
+    rw = scenario.rewards
+    if rw.guidance_shaping != 0.0 and "gamma" not in given:
+        # potential-based shaping keeps optimal policies only with the learner's own discount (Ng et al. 1999)
+        kwargs["gamma"] = rw.shaping_gamma
     gamma = float(kwargs.get("gamma", 0.99))
     if not 0.0 < gamma <= 1.0:
         raise ScenarioError(f"{where}: training.ppo.gamma: must lie in (0, 1] (got {gamma})")
+    if rw.guidance_shaping != 0.0 and gamma != rw.shaping_gamma:
+        raise ScenarioError(
+            f"{where}: rewards.shaping_gamma ({rw.shaping_gamma}) differs from training.ppo.gamma ({gamma}); "
+            "potential-based shaping leaves the optimal policy unchanged only with PPO's own discount"
+        )
     return kwargs
 
 

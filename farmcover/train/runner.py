@@ -43,7 +43,7 @@ from farmcover.train.callbacks import MetricsLog, RunCallback
 from farmcover.train.checkpoints import list_checkpoints, load_newest, save_model_atomic
 from farmcover.train.curriculum import Stage, stages_of
 from farmcover.train.evaluation import TRAIN_EVAL_SEED, quick_evaluate
-from farmcover.train.model import build_ppo, ppo_gamma, ppo_kwargs
+from farmcover.train.model import build_ppo, ppo_kwargs
 from farmcover.train.vec import VecKind, make_vec_env
 
 
@@ -227,9 +227,8 @@ def train(
     stage_idx = min(int(state.get("stage", 0)), len(stages) - 1)
     stage_start = int(state.get("stage_started_at", 0))
     wall_offset = float(state.get("wall_s", 0.0))
-    gamma = ppo_gamma(scenario)
 
-    env = _make_env(scenario, stages[stage_idx], seed, vec_kind, gamma)
+    env = _make_env(scenario, stages[stage_idx], seed, vec_kind)
     model = build_ppo(
         scenario, env, seed=seed if vec_kind == "native" else None, tensorboard_log=str(run_dir / "tb")
     )
@@ -253,7 +252,7 @@ def train(
             say(f"resuming from {loaded[1].name} at {resumed_from} steps (stage {stages[stage_idx].name})")
             # fresh episodes, seeded from the step count so a resumed run is reproducible
             env.close()
-            env = _make_env(scenario, stages[stage_idx], seed + resumed_from, vec_kind, gamma)
+            env = _make_env(scenario, stages[stage_idx], seed + resumed_from, vec_kind)
             model.set_env(env)
     info["starts"] = [
         *info.get("starts", []),
@@ -318,7 +317,7 @@ def train(
             stage_start = steps
             wall_offset = cb.wall_s()
             env.close()
-            env = _make_env(scenario, stages[stage_idx], seed + steps, vec_kind, gamma)
+            env = _make_env(scenario, stages[stage_idx], seed + steps, vec_kind)
             model.set_env(env)
             cb = _callback(
                 scenario, stages[stage_idx], ckpt_dir, metrics, wall_offset, record_state, bar, say
@@ -351,9 +350,9 @@ def train(
     return TrainResult(run_dir, model_path, steps, wall, rate, resumed_from, evaluation)
 
 
-def _make_env(scenario: Scenario, stage: Stage, seed: int, vec: VecKind, gamma: float) -> VecEnv:
+def _make_env(scenario: Scenario, stage: Stage, seed: int, vec: VecKind) -> VecEnv:
     clouds = None if stage.clouds == scenario.clouds else stage.clouds
-    env = make_vec_env(scenario, scenario.training.n_envs, seed, vec=vec, clouds=clouds, gamma=gamma)
+    env = make_vec_env(scenario, scenario.training.n_envs, seed, vec=vec, clouds=clouds)
     return VecMonitor(env)
 
 

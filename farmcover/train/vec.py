@@ -3,8 +3,8 @@
 Both expose ``n_envs × k`` slots (one per drone; slot = env·k + drone) to one shared policy. The native
 :class:`farmcover.env.vector.FarmcoverVecEnv` steps all environments in one numpy call; the SuperSuit route
 (``pettingzoo_env_to_vec_env_v1`` + ``concat_vec_envs_v1`` over ``farmcover_v0``) is the standard PettingZoo
-path, kept as a cross-check. When ``rewards.guidance_shaping`` is set and the core does not shape rewards
-itself, :class:`farmcover.train.shaping.GuidanceShaping` adds the potential-based term.
+path, kept as a cross-check. Both add the potential-based guidance shaping term themselves
+(``rewards.guidance_shaping``, :mod:`farmcover.env.batch`); the trainer makes its discount PPO's.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ def make_vec_env(
     *,
     vec: VecKind = "native",
     clouds: CloudsSection | None = None,
-    gamma: float = 0.99,
 ) -> VecEnv:
     """A training VecEnv of ``n_envs`` environments seeded ``seed, seed+1, ...``; ``clouds`` overrides the
     scenario's."""
@@ -40,8 +39,4 @@ def make_vec_env(
         env = supersuit_vec_env(scenario, n_envs, seed, clouds=clouds)
     else:  # pragma: no cover - the CLI restricts the choice
         raise ValueError(f"unknown vec kind {vec!r}")
-    from farmcover.train.shaping import GuidanceShaping, needs_wrapper
-
-    if needs_wrapper(scenario, env):
-        env = GuidanceShaping(env, scenario, gamma=gamma)
     return env

@@ -66,3 +66,13 @@ def test_small_cnn_takes_11x11_images(tiny) -> None:
     actions, _ = model.predict(np.zeros((3, 11, 11, 11), np.float32), deterministic=True)
     assert actions.shape == (3,)
     assert model.policy.features_extractor.features_dim == 128
+
+
+def test_shaping_takes_ppo_discount(make_scenario, tiny_yaml: str) -> None:
+    shaped = tiny_yaml.replace("episode:", "rewards: {guidance_shaping: 0.5, shaping_gamma: 0.95}\nepisode:")
+    assert ppo_kwargs(make_scenario(shaped))["gamma"] == 0.95
+    clash = shaped.replace("shaping_gamma: 0.95", "shaping_gamma: 0.9")
+    with pytest.raises(
+        ScenarioError, match=r"rewards\.shaping_gamma \(0\.9\) differs from training\.ppo\.gamma"
+    ):
+        ppo_kwargs(make_scenario(clash))
