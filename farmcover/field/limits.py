@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import shutil
 import zipfile
+import zlib
 from pathlib import Path, PurePosixPath
 from typing import Any
 
@@ -106,8 +107,11 @@ def _safe_member_path(name: str) -> PurePosixPath | None:
 
 def read_zip_member(path: Path, info: zipfile.ZipInfo) -> bytes:
     """One member's bytes, stopping if it unpacks to more than it declared."""
-    with zipfile.ZipFile(path) as zf, zf.open(info) as fh:
-        data = fh.read(info.file_size + 1)
+    try:
+        with zipfile.ZipFile(path) as zf, zf.open(info) as fh:
+            data = fh.read(info.file_size + 1)
+    except (zipfile.BadZipFile, OSError, EOFError, zlib.error) as exc:
+        raise FieldImportError(f"{path}: member {info.filename!r} is damaged ({exc})") from None
     if len(data) > info.file_size:
         raise FieldImportError(f"{path}: member {info.filename!r} unpacks to more than it declares")
     return data
@@ -137,7 +141,7 @@ def extract_zip(path: Path, dest: Path) -> list[Path]:
                                 f"{path}: member {info.filename!r} unpacks to more than it declares"
                             )
                         dst.write(chunk)
-            except (zipfile.BadZipFile, OSError, EOFError) as exc:
+            except (zipfile.BadZipFile, OSError, EOFError, zlib.error) as exc:
                 raise FieldImportError(f"{path}: member {info.filename!r} is damaged ({exc})") from None
             out.append(target)
     return out

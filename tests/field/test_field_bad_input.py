@@ -201,3 +201,18 @@ def test_crs_override_must_be_projected(tmp_path: Path, run_cli) -> None:
 
 def test_lon_lat_constants_are_sane() -> None:
     assert -180 < LON0 < 180 and -90 < LAT0 < 90
+
+
+def test_kmz_member_that_lies_about_its_size(tmp_path: Path, run_cli) -> None:
+    import struct
+
+    p = tmp_path / "liar.kmz"
+    with zipfile.ZipFile(p, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("doc.kml", b"<kml>" + b" " * 2_000_000 + b"</kml>")
+    data = bytearray(p.read_bytes())
+    struct.pack_into("<I", data, 22, 1000)  # local header: uncompressed size
+    cd = data.find(b"PK\x01\x02")
+    struct.pack_into("<I", data, cd + 24, 1000)  # central directory: uncompressed size
+    p.write_bytes(bytes(data))
+    assert zipfile.ZipFile(p).infolist()[0].file_size == 1000
+    assert_one_line_error(run_cli("field", "info", p), "doc.kml")
