@@ -167,6 +167,8 @@ def export_missions(
             no new or partial file.
     """
     fmts = parse_formats(formats)
-    out_dir = prepare_out_dir(out)
-    files = render_files(plan, fmts, firmware=firmware)
-    return write_all(out_dir, files)
+    out_path = Path(out).expanduser()
+    if out_path.exists() and not out_path.is_dir():
+        raise ExportError(f"{out_path}: --out must be a folder, but it is a file")
+    files = render_files(plan, fmts, firmware=firmware)  # everything in memory before the folder is touched
+    return write_all(prepare_out_dir(out_path), files)

@@ -63,7 +63,7 @@ def test_crash_during_rendering_writes_nothing(
     out = tmp_path / "out"
     with pytest.raises(RuntimeError, match="renderer crashed"):
         export_missions(holed_plan, out)
-    assert list(out.iterdir()) == []
+    assert not out.exists()  # rendering happens before the folder is created
 
 
 def test_failed_rename_leaves_no_partial_file(
