@@ -73,3 +73,35 @@ def test_validate_file_based_scenarios(scenarios_dir: Path, run_cli) -> None:
         assert code == 0, err
         obj = json.loads(out)
         assert (obj["rows"], obj["cols"], obj["free_cells"]) == (rows, cols, free)
+
+
+def test_scenario_with_feature_attribute_no_fly_and_fraction_rule(tmp_path: Path, run_cli) -> None:
+    nf = tmp_path / "nofly.wkt"
+    # WGS84 WKT over the western ~20 m of the field
+    nf.write_text(
+        "POLYGON ((5.6649 51.9849, 5.6652 51.9849, 5.6652 51.9860, 5.6649 51.9860, 5.6649 51.9849))"
+    )
+    sc = tmp_path / "s.yaml"
+    sc.write_text(
+        f"field:\n  path: {DATA / 'isoxml-v3-hand-drawn'}\n  feature: {{id: PFD1}}\n"
+        "  cell_rule: fraction\n  min_fraction: 0.5\n  no_fly: [nofly.wkt]\n  max_cells: 100000\n"
+        "cell:\n  size_m: 10\n"
+    )
+    from farmcover.config import load_scenario
+    from farmcover.field import build_grid
+
+    g = build_grid(load_scenario(sc))
+    assert g.name == "Square with hole" and g.info["cell_rule"] == "fraction"
+    assert g.info["no_fly"][0]["source"].endswith("nofly.wkt")  # resolved next to s.yaml
+    from farmcover.field.pipeline import grid_from_file
+
+    plain = grid_from_file(DATA / "isoxml-v3-hand-drawn", feature=0, cell_size_m=10.0, cell_rule="fraction")
+    assert g.shape == plain.shape
+    assert g.n_free < plain.n_free and (g.free <= plain.free).all()
+    assert int(g.blocked.sum()) - int(plain.blocked.sum()) == plain.n_free - g.n_free
+    code, out, err = run_cli("validate", sc, "--json")
+    assert code == 0, err
+    assert json.loads(out)["free_cells"] == g.n_free
+    sc.write_text(sc.read_text().replace("max_cells: 100000", "max_cells: 10"))
+    code, _out, err = run_cli("validate", sc)
+    assert code == 2 and "field.max_cells" in err and len(err.strip().splitlines()) == 1
