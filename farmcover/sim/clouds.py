@@ -267,20 +267,32 @@ def _grid_advance(ids, t, cells, next_cells, free, move_every, buf, pos, shadow)
 
 @numba.njit(cache=True)
 def _grid_forecast(next_cells, t, free, move_every, out):
+    """Marginal shadow probability of independent random walkers, on each walker's support box only."""
     B, steps, H, W = out.shape
     n_obs = next_cells.shape[1]
     p = np.zeros((n_obs, H, W), dtype=np.float64)
     q = np.zeros((H, W), dtype=np.float64)
+    box = np.zeros((n_obs, 4), dtype=np.int64)  # r0, r1, c0, c1 of each walker's support
     for b in range(B):
-        p[:] = 0.0
         for i in range(n_obs):
-            p[i, next_cells[b, i, 0], next_cells[b, i, 1]] = 1.0
+            r = next_cells[b, i, 0]
+            c = next_cells[b, i, 1]
+            p[i, box[i, 0] : box[i, 1] + 1, box[i, 2] : box[i, 3] + 1] = 0.0
+            p[i, r, c] = 1.0
+            box[i, 0] = r
+            box[i, 1] = r
+            box[i, 2] = c
+            box[i, 3] = c
         for s in range(1, steps + 1):
             if s > 1 and (t[b] + s) % move_every == 0:
                 for i in range(n_obs):
-                    q[:] = 0.0
-                    for r in range(H):
-                        for c in range(W):
+                    r0 = max(0, box[i, 0] - 1)
+                    r1 = min(H - 1, box[i, 1] + 1)
+                    c0 = max(0, box[i, 2] - 1)
+                    c1 = min(W - 1, box[i, 3] + 1)
+                    q[r0 : r1 + 1, c0 : c1 + 1] = 0.0
+                    for r in range(box[i, 0], box[i, 1] + 1):
+                        for c in range(box[i, 2], box[i, 3] + 1):
                             pr = p[i, r, c]
                             if pr == 0.0:
                                 continue
@@ -291,13 +303,19 @@ def _grid_forecast(next_cells, t, free, move_every, out):
                                     q[rr, cc] += 0.25 * pr
                                 else:
                                     q[r, c] += 0.25 * pr
-                    p[i] = q
-            for r in range(H):
-                for c in range(W):
-                    keep = 1.0
-                    for i in range(n_obs):
-                        keep *= 1.0 - p[i, r, c]
-                    out[b, s - 1, r, c] = 1.0 - keep
+                    p[i, r0 : r1 + 1, c0 : c1 + 1] = q[r0 : r1 + 1, c0 : c1 + 1]
+                    box[i, 0] = r0
+                    box[i, 1] = r1
+                    box[i, 2] = c0
+                    box[i, 3] = c1
+            for i in range(n_obs):
+                for r in range(box[i, 0], box[i, 1] + 1):
+                    for c in range(box[i, 2], box[i, 3] + 1):
+                        pr = p[i, r, c]
+                        if pr > 0.0:
+                            # combine as 1 − Π(1 − p_i): fold walker i into what is there already
+                            o = out[b, s - 1, r, c]
+                            out[b, s - 1, r, c] = 1.0 - (1.0 - o) * (1.0 - pr)
 
 
 @numba.njit(cache=True)

@@ -261,11 +261,12 @@ class Sim:
             raise ValueError(f"actions must have shape ({self.B}, {self.k}), got {acts.shape}")
         if acts.dtype != np.int64:
             acts = acts.astype(np.int64)
-        if acts.size and (acts.min() < 0 or acts.max() > 4):
+        if acts.view(np.uint64).max() > 4:  # negative actions wrap around to huge unsigned values
             raise ValueError("actions must lie in 0..4 (UP, DOWN, LEFT, RIGHT, STAY)")
         B, k = self.B, self.k
         ids = np.flatnonzero(~self.done)
-        terms = np.zeros((B, k, 5), dtype=np.float32)
+        terms = np.zeros((6, B, k), dtype=np.float32)
+        rewards = np.zeros((B, k), dtype=np.float32)
         new_cells = np.zeros((B, k), dtype=np.int64)
         collided = np.zeros((B, k), dtype=bool)
         terminated = np.zeros(B, dtype=bool)
@@ -277,16 +278,14 @@ class Sim:
             step_drones(
                 ids, acts, self.pos, self.covered, self.visits, self.shadow, self.free, self.battery, self.t,
                 self.n_covered, self.n_free, self.max_steps, self.collisions, self.shadow_hits, self.revisits,
-                self.drone_collisions, self._weights, terms, new_cells, collided, terminated, truncated,
-                self.done,
+                self.drone_collisions, self._weights, terms, rewards, new_cells, collided, terminated,
+                truncated, self.done,
             )  # fmt: skip
-        term_dict = {name: terms[:, :, j] for j, name in enumerate(TERM_NAMES[:5])}
-        term_dict["shaping"] = np.zeros((B, k), dtype=np.float32)
         return StepResult(
-            rewards=terms.sum(axis=2, dtype=np.float32),
+            rewards=rewards,
             terminated=terminated,
             truncated=truncated,
-            terms=term_dict,
+            terms=dict(zip(TERM_NAMES, terms, strict=True)),
             new_cells=new_cells,
             collided=collided,
         )

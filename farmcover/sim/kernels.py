@@ -45,15 +45,17 @@ def step_drones(
     drone_collisions: NDArray[np.int64],
     weights: NDArray[np.float64],
     terms: NDArray[np.float32],
+    rewards: NDArray[np.float32],
     new_cells: NDArray[np.int64],
     collided: NDArray[np.bool_],
     terminated: NDArray[np.bool_],
     truncated: NDArray[np.bool_],
     done: NDArray[np.bool_],
 ) -> None:
-    """One step of the drones of environments ``ids``; ``terms[b, i, j]`` gets reward term j.
+    """One step of the drones of environments ``ids``; ``terms[j, b, i]`` gets reward term j.
 
-    ``weights`` = (new_cell, collision, revisit, step, drone_collision); term order is the same.
+    ``weights`` = (new_cell, collision, revisit, step, drone_collision); term order is the same (a sixth
+    term, shaping, stays 0). ``rewards[b, i]`` gets the sum of the terms.
     """
     H, W = free.shape
     k = actions.shape[1]
@@ -72,12 +74,12 @@ def step_drones(
                 if nr < 0 or nr >= H or nc < 0 or nc >= W or not free[nr, nc]:
                     collisions[b, i] += 1
                     collided[b, i] = True
-                    terms[b, i, 1] += w_col
+                    terms[1, b, i] += w_col
                 elif shadow[b, nr, nc]:
                     collisions[b, i] += 1
                     shadow_hits[b, i] += 1
                     collided[b, i] = True
-                    terms[b, i, 1] += w_col
+                    terms[1, b, i] += w_col
                 else:
                     occupied = False
                     for j in range(k):
@@ -87,12 +89,12 @@ def step_drones(
                     if occupied:
                         drone_collisions[b, i] += 1
                         collided[b, i] = True
-                        terms[b, i, 4] += w_dcol
+                        terms[4, b, i] += w_dcol
                     else:
                         before = visits[b, nr, nc]
                         if before > 0:
                             revisits[b, i] += 1
-                            terms[b, i, 2] += w_rev * before
+                            terms[2, b, i] += w_rev * before
                         visits[b, nr, nc] = before + 1
                         pos[b, i, 0] = nr
                         pos[b, i, 1] = nc
@@ -102,9 +104,10 @@ def step_drones(
                 covered[b, r, c] = True
                 n_covered[b] += 1
                 new_cells[b, i] = 1
-                terms[b, i, 0] += w_new
-            terms[b, i, 3] += w_step
+                terms[0, b, i] += w_new
+            terms[3, b, i] += w_step
             battery[b, i] -= 1
+            rewards[b, i] = terms[0, b, i] + terms[1, b, i] + terms[2, b, i] + terms[3, b, i] + terms[4, b, i]
         t[b] += 1
         flying = False
         for i in range(k):

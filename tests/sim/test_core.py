@@ -243,3 +243,32 @@ def test_static_polygon_shadows_cells_whose_centre_is_inside(tmp_path: Any) -> N
     assert (sim.shadow[0] == expected).all()
     assert (sim.time_available(5)[0] == np.where(expected, 0, 5)).all()
     assert (sim.shadow_forecast(2)[0] == expected).all()
+
+
+def test_sim_pickles_and_the_copy_continues_identically() -> None:
+    import pickle
+
+    sc = scenario(
+        6, 6, fleet={"count": 2}, clouds={"model": "wind", "radius_m": [10, 30], "shadow_fraction": 0.3}
+    )
+    sim = Sim(sc, batch_size=3)
+    sim.reset(seeds=[4, 5, 6])
+    rng = np.random.default_rng(0)
+    for _ in range(7):
+        sim.step(rng.integers(0, 5, size=(3, 2)))
+    copy = pickle.loads(pickle.dumps(sim))
+    for _ in range(40):
+        a = rng.integers(0, 5, size=(3, 2))
+        x, y = sim.step(a), copy.step(a)
+        assert (x.rewards == y.rewards).all() and (sim.shadow == copy.shadow).all()
+        for s in (sim, copy):
+            s.reset(env_ids=np.flatnonzero(s.done))
+    assert (sim.pos == copy.pos).all() and (sim.time_available(8) == copy.time_available(8)).all()
+
+
+def test_reset_arguments_are_checked() -> None:
+    sim = Sim(scenario(3, 3, fleet={"count": 1}), batch_size=2)
+    with pytest.raises(ValueError, match="2 seeds for 1 environments"):
+        sim.reset(seeds=[1, 2], env_ids=[0])
+    with pytest.raises(IndexError):
+        sim.reset(env_ids=[2])
