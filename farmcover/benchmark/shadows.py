@@ -337,6 +337,54 @@ def measured_shadows(
     return np.asarray(csi.k < threshold), csi
 
 
+# ---------------------------------------------------------------------------------- cloud motion
+
+
+@dataclass(frozen=True)
+class CloudMotion:
+    """Cloud (shadow) motion estimated from the array: speed and the direction it comes FROM."""
+
+    speed_mps: float
+    from_deg: float
+    pairs: int
+
+
+def cloud_motion(
+    k: Any, east_m: Any, north_m: Any, *, max_lag_s: int = 200, min_peak: float = 0.5
+) -> CloudMotion:
+    """Frozen-field cloud-motion vector from the lags of peak cross-correlation between sensor pairs.
+
+    For a shadow pattern moving rigidly with velocity ``v``, sensor ``j`` sees sensor ``i``'s signal
+    ``Δr·v/|v|²`` seconds later. The lag of the peak cross-correlation of the first differences of ``k`` is
+    found for every pair (FFT, ``±max_lag_s``); pairs whose normalised peak exceeds ``min_peak`` give a least
+    squares fit of the slowness vector ``s = v/|v|²`` (in the spirit of Bosch, Zheng & Kleissl 2013).
+    """
+    x = np.diff(np.asarray(k, dtype=np.float64), axis=0)
+    x = (x - x.mean(axis=0)) / np.where(x.std(axis=0) > 0, x.std(axis=0), 1.0)
+    n_t, n = x.shape
+    nfft = 2 * n_t
+    spec = np.fft.rfft(x, n=nfft, axis=0)
+    ii, jj = np.triu_indices(n, 1)
+    lags = np.empty(ii.size, dtype=np.float64)
+    peaks = np.empty(ii.size, dtype=np.float64)
+    for a in range(0, ii.size, 256):
+        i, j = ii[a : a + 256], jj[a : a + 256]
+        cc = np.fft.irfft(spec[:, j] * np.conj(spec[:, i]), n=nfft, axis=0) / n_t  # cc[l] = Σ x_i[t]·x_j[t+l]
+        cc = np.concatenate([cc[-max_lag_s:], cc[: max_lag_s + 1]], axis=0)
+        lags[a : a + 256] = np.argmax(cc, axis=0) - max_lag_s
+        peaks[a : a + 256] = cc.max(axis=0)
+    e = np.asarray(east_m, dtype=np.float64)
+    nn = np.asarray(north_m, dtype=np.float64)
+    dr = np.stack([e[jj] - e[ii], nn[jj] - nn[ii]], axis=1)
+    use = peaks > min_peak
+    if use.sum() < 3:
+        return CloudMotion(float("nan"), float("nan"), int(use.sum()))
+    slowness, *_ = np.linalg.lstsq(dr[use], lags[use], rcond=None)
+    norm = float(np.hypot(*slowness))
+    towards = float(np.degrees(np.arctan2(slowness[0], slowness[1])))  # clockwise from north
+    return CloudMotion(speed_mps=1.0 / norm, from_deg=(towards + 180.0) % 360.0, pairs=int(use.sum()))
+
+
 # ------------------------------------------------------------------------------------- simulation
 
 
@@ -474,7 +522,9 @@ def plot_ccdf(path: Path, measured: ShadowStats, sims: dict[str, ShadowStats], t
     plt.close(fig)
 
 
-def plot_index(path: Path, csi: ClearSkyIndex, thresholds: Sequence[float], sensor: int = 0) -> None:
+def plot_index(
+    path: Path, csi: ClearSkyIndex, thresholds: Sequence[float], sensor: int = 0, sensor_id: int | None = None
+) -> None:
     """Histogram of the pooled clear-sky index with the thresholds, and one sensor's series."""
     import matplotlib
 
@@ -492,7 +542,7 @@ def plot_index(path: Path, csi: ClearSkyIndex, thresholds: Sequence[float], sens
     axes[0].set_ylabel("samples")
     axes[1].set_xlabel("seconds after 09:15 UTC")
     axes[1].set_ylabel("k")
-    axes[1].set_title(f"one sensor; thresholds {', '.join(str(t) for t in thresholds)}", fontsize=8)
+    axes[1].set_title(f"sensor {sensor_id}; thresholds {', '.join(str(t) for t in thresholds)}", fontsize=8)
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
@@ -541,12 +591,18 @@ def simulate(
     seeds: Sequence[int] = DEFAULT_SEEDS,
     radius_m: tuple[float, float] | None = None,
     aspect: tuple[float, float] | None = None,
+    wind_from_deg: float = 270.0,
     steps: int | None = None,
 ) -> ShadowStats:
     """Shadow statistics of the ``wind`` model at the sensor cells over the same length as the series."""
     n_steps = int(series.ghi.shape[0] - 1) if steps is None else int(steps)
     scenario, rows, cols = melpitz_scenario(
-        series, shadow_fraction=shadow_fraction, radius_m=radius_m, aspect=aspect, steps=n_steps
+        series,
+        shadow_fraction=shadow_fraction,
+        radius_m=radius_m,
+        aspect=aspect,
+        wind_from_deg=wind_from_deg,
+        steps=n_steps,
     )
     return shadow_statistics(simulate_point_shadows(scenario, rows, cols, seeds, n_steps))
 
@@ -556,6 +612,7 @@ def tune(
     measured: ShadowStats,
     *,
     seeds: Sequence[int],
+    wind_from_deg: float = 270.0,
     radius_grid: Sequence[tuple[float, float]] = RADIUS_GRID,
     aspect_grid: Sequence[tuple[float, float]] = ASPECT_GRID,
 ) -> dict[str, Any]:
@@ -563,7 +620,14 @@ def tune(
     trials: list[dict[str, Any]] = []
 
     def trial(radius: tuple[float, float], aspect: tuple[float, float] | None) -> dict[str, Any]:
-        st = simulate(series, shadow_fraction=measured.fraction, seeds=seeds, radius_m=radius, aspect=aspect)
+        st = simulate(
+            series,
+            shadow_fraction=measured.fraction,
+            seeds=seeds,
+            radius_m=radius,
+            aspect=aspect,
+            wind_from_deg=wind_from_deg,
+        )
         ks, _ = ks_statistic(measured.durations_s, st.durations_s)
         row = {
             "radius_m": list(radius),
@@ -598,11 +662,11 @@ def run(
     """Compute the whole comparison; write ``shadows.json`` and the PNG figures into ``out_dir``.
 
     Args:
-        out_dir: folder for ``shadows.json`` and the figures (the docs use ``docs/img``);
-            nothing is written when None.
+        out_dir: folder for ``shadows.json``, ``shadows_ccdf.png`` and ``shadows_index.png``; nothing is
+            written when None.
         json_out: print the result as JSON instead of a short table.
         data_path: the HOPE-Melpitz ``.h5`` file (default ``../shared/data/cloud/hope_melpitz_1s.h5``).
-        seeds: seeds of the simulated hours.
+        seeds: seeds of the simulated hours (the grid search uses the first half, at least two).
         sensors: column indices of the sensors to use (all 50 when None).
         do_tune: run the grid search over ``radius_m`` / ``aspect``.
         figures: write the PNG figures (needs ``out_dir``).
@@ -616,8 +680,12 @@ def run(
     series = load_melpitz(data_path)
     if sensors is not None:
         series = series.subset(list(sensors))
-    seeds = list(seeds)
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise FarmcoverError("benchmark shadows: give at least one seed")
     measured, csi = measure(series, DEFAULT_THRESHOLD)
+    motion = cloud_motion(csi.k, series.east_m, series.north_m)
+    wind_from = round(motion.from_deg, 1) if np.isfinite(motion.from_deg) else 270.0
     sensitivity = []
     for calibrate in (True, False):
         for th in SENSITIVITY_THRESHOLDS:
@@ -641,19 +709,26 @@ def run(
             "ghi_clear_end": round(float(csi.ghi_clear[-1]), 1),
             "scale": round(csi.scale, 4),
         },
+        "cloud_motion": {
+            "speed_mps": round(motion.speed_mps, 2),
+            "from_deg": round(motion.from_deg, 1),
+            "pairs": motion.pairs,
+        },
         "threshold": DEFAULT_THRESHOLD,
         "measured": measured.summary(),
         "sensitivity": sensitivity,
         "simulation": {
-            "cloud_speed_mps": CLOUD_SPEED_MPS,
+            "wind_speed_mps": CLOUD_SPEED_MPS,
+            "wind_from_deg": wind_from,
             "cell_size_m": CLOUD_SPEED_MPS,
             "step_s": 1.0,
+            "steps": int(series.ghi.shape[0] - 1),
             "seeds": seeds,
             "shadow_fraction": round(measured.fraction, 4),
         },
     }
     sims: dict[str, ShadowStats] = {}
-    default_stats = simulate(series, shadow_fraction=measured.fraction, seeds=seeds)
+    default_stats = simulate(series, shadow_fraction=measured.fraction, seeds=seeds, wind_from_deg=wind_from)
     sims[f"wind, defaults (radius {defaults.radius_m[0]:g}–{defaults.radius_m[1]:g} m)"] = default_stats
     result["defaults"] = {
         "radius_m": list(defaults.radius_m),
@@ -661,30 +736,34 @@ def run(
         **compare(measured, default_stats),
     }
     if do_tune:
-        search = tune(series, measured, seeds=seeds[: max(2, len(seeds) // 2)])
+        search = tune(series, measured, seeds=seeds[: max(2, len(seeds) // 2)], wind_from_deg=wind_from)
         best = search["best"]
         radius = (float(best["radius_m"][0]), float(best["radius_m"][1]))
         a = best["aspect"]
         aspect = defaults.aspect if a is None else (float(a[0]), float(a[1]))
         tuned_stats = simulate(
-            series, shadow_fraction=measured.fraction, seeds=seeds, radius_m=radius, aspect=aspect
+            series,
+            shadow_fraction=measured.fraction,
+            seeds=seeds,
+            radius_m=radius,
+            aspect=aspect,
+            wind_from_deg=wind_from,
         )
-        sims[f"wind, tuned (radius {radius[0]:g}–{radius[1]:g} m, aspect {aspect[0]:g}–{aspect[1]:g})"] = (
-            tuned_stats
-        )
+        label = f"wind, tuned (radius {radius[0]:g}–{radius[1]:g} m, aspect {aspect[0]:g}–{aspect[1]:g})"
+        sims[label] = tuned_stats
         result["tuned"] = {"radius_m": list(radius), "aspect": list(aspect), **compare(measured, tuned_stats)}
         result["grid_search"] = search["trials"]
     result["wall_s"] = round(time.perf_counter() - t0, 1)
     if out_dir is not None:
         out = Path(out_dir)
         if figures:
-            plot_index(out / "shadows_index.png", csi, SENSITIVITY_THRESHOLDS)
+            plot_index(out / "shadows_index.png", csi, SENSITIVITY_THRESHOLDS, 0, int(series.sensor_ids[0]))
             plot_ccdf(
                 out / "shadows_ccdf.png",
                 measured,
                 sims,
                 f"HOPE-Melpitz 2013-09-08 09:15–10:15 UTC, k < {DEFAULT_THRESHOLD}, "
-                f"{series.n_sensors} sensors",
+                f"{series.n_sensors} sensors, {len(seeds)} simulated hours",
             )
         _write_json(out / "shadows.json", result)
     if json_out:
@@ -699,7 +778,8 @@ def _table(result: dict[str, Any]) -> str:
     lines = [
         f"HOPE-Melpitz {result['data']['start_utc']} … {result['data']['end_utc']} UTC, "
         f"{result['data']['sensors']} sensors; clear-sky scale {result['clear_sky']['scale']}, "
-        f"k < {result['threshold']}",
+        f"k < {result['threshold']}; cloud motion {result['cloud_motion']['speed_mps']} m/s "
+        f"from {result['cloud_motion']['from_deg']}°",
         f"{'':28s} {'shaded':>7s} {'n runs':>7s} {'median s':>9s} {'p90 s':>7s} "
         f"{'KS dur':>7s} {'KS gap':>7s}",
         f"{'measured':28s} {m['fraction_shaded']:7.3f} {m['durations_s']['n']:7d} "

@@ -199,3 +199,21 @@ def test_pipeline_returns_ks(shared_data: Path, tmp_path: Path) -> None:
     assert 0.0 <= d["fraction_simulated"] <= 1.0
     assert (tmp_path / "shadows.json").is_file()
     assert (tmp_path / "shadows_ccdf.png").stat().st_size > 1000
+
+
+def test_cloud_motion_recovers_a_known_vector() -> None:
+    # a frozen random pattern moving at 15 m/s from 250° (towards 70°) over 30 sensors in a 2 × 2 km box:
+    # sensor j sees the pattern (r_j · v)/|v|² seconds after the origin
+    rng = np.random.default_rng(3)
+    east = rng.uniform(0, 2000, 30)
+    north = rng.uniform(0, 2000, 30)
+    speed, towards = 15.0, np.radians(70.0)
+    v = speed * np.array([np.sin(towards), np.cos(towards)])
+    delay = (east * v[0] + north * v[1]) / speed**2
+    base = np.convolve(rng.normal(size=5000), np.ones(15) / 15, mode="same")
+    t = np.arange(3000) + 1000
+    k = np.stack([np.interp(t - d, np.arange(5000), base) for d in delay], axis=1)
+    got = shadows.cloud_motion(k, east, north)
+    assert got.speed_mps == pytest.approx(15.0, rel=0.03)
+    assert got.from_deg == pytest.approx(250.0, abs=2.0)
+    assert got.pairs > 100
