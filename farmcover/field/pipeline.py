@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from farmcover.errors import FieldImportError
+from farmcover.errors import FieldImportError, LimitExceededError
 from farmcover.field.grid import FieldGrid
 from farmcover.field.model import Field, FieldFeature, RawFeature
 from farmcover.field.project import (
@@ -226,7 +226,15 @@ def grid_from_file(
     proj = project_field(field, crs=crs)
     geom_m = proj.geometry_m
     label = str(path)
-    free, x0, y0 = rasterize(geom_m, cell_size_m, cell_rule, min_fraction, max_cells, label=label)
+    try:
+        free, x0, y0 = rasterize(geom_m, cell_size_m, cell_rule, min_fraction, max_cells, label=label)
+    except LimitExceededError as exc:
+        if len(field.features) > 1:
+            raise LimitExceededError(
+                f"{exc}; the grid spans all {len(field.features)} features: select one with --feature "
+                "(field.feature)"
+            ) from None
+        raise
     rows, cols = free.shape
     bounds = (x0, y0 - rows * cell_size_m, x0 + cols * cell_size_m, y0)
     outline, _, _ = rasterize(

@@ -216,3 +216,12 @@ def test_kmz_member_that_lies_about_its_size(tmp_path: Path, run_cli) -> None:
     p.write_bytes(bytes(data))
     assert zipfile.ZipFile(p).infolist()[0].file_size == 1000
     assert_one_line_error(run_cli("field", "info", p), "doc.kml")
+
+
+def test_grid_over_many_features_suggests_selecting_one(tmp_path: Path, run_cli) -> None:
+    far = square_lonlat(100.0, lon0=LON0 + 0.5)  # about 34 km east
+    fc = {"type": "FeatureCollection", "features": [feature([square_lonlat()], "a"), feature([far], "b")]}
+    p = write_geojson(tmp_path / "two.geojson", fc)
+    assert_one_line_error(run_cli("field", "info", p, "--cell-size", "1"), "select one with --feature")
+    code, _, _ = run_cli("field", "info", p, "--cell-size", "1", "--feature", "b")
+    assert code == 0

@@ -139,8 +139,11 @@ def read_ogr(path: Path, *, fmt: str, layer: str | None = None) -> RawSource:
 
 def _geojson_declares_crs(path: Path) -> bool:
     """True unless the GeoJSON has no (legacy) ``crs`` member, in which case WGS84 is implied."""
+    raw = path.read_bytes()
+    if b'"crs"' not in raw:
+        return False
     try:
-        data = json.loads(path.read_bytes())
+        data = json.loads(raw)
     except (ValueError, UnicodeDecodeError):
         return True
     return isinstance(data, dict) and "crs" in data
