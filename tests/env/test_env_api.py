@@ -1,0 +1,72 @@
+"""PettingZoo conformance for k = 1, 2, 8, every observation preset and every cloud model."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import warnings
+
+import pytest
+from env_helpers import CLOUD_MODELS, PRESETS, scenario
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
+from pettingzoo.utils import parallel_to_aec
+
+from farmcover import farmcover_v0
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+@pytest.mark.parametrize("clouds", CLOUD_MODELS)
+@pytest.mark.parametrize("k", [1, 2, 8])
+def test_pettingzoo_api(k: int, clouds: str, preset: str) -> None:
+    sc = scenario(k=k, clouds=clouds, preset=preset, blocked=[[3, 3]])
+    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+        warnings.simplefilter("error")
+        parallel_api_test(farmcover_v0.parallel_env(sc), num_cycles=1000)
+        api_test(parallel_to_aec(farmcover_v0.parallel_env(sc)), num_cycles=1000)
+        parallel_seed_test(lambda: farmcover_v0.parallel_env(sc))
+
+
+@pytest.mark.parametrize("layout_dtype", [("flat", "float32"), ("image", "uint8")])
+def test_pettingzoo_api_egocentric_variants(layout_dtype: tuple[str, str]) -> None:
+    layout, dtype = layout_dtype
+    sc = scenario(
+        k=2, clouds="wind", observation={"layout": layout, "dtype": dtype, "window": 7, "overview": 7}
+    )
+    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+        warnings.simplefilter("error")
+        parallel_api_test(farmcover_v0.parallel_env(sc), num_cycles=1000)
+        api_test(farmcover_v0.env(sc), num_cycles=1000)
+
+
+def test_aec_env_has_standard_wrappers() -> None:
+    from pettingzoo.utils import wrappers
+
+    e = farmcover_v0.env(scenario(k=2))
+    assert isinstance(e, wrappers.OrderEnforcingWrapper)
+    assert isinstance(e.env, wrappers.AssertOutOfBoundsWrapper)
+
+
+def test_metadata_agents_and_cached_spaces() -> None:
+    e = farmcover_v0.parallel_env(scenario(k=3))
+    assert e.metadata["name"] == "farmcover_v0"
+    assert e.metadata["render_modes"] == ["human", "rgb_array"]
+    assert e.metadata["is_parallelizable"] is True
+    assert e.possible_agents == ["drone_0", "drone_1", "drone_2"]
+    assert e.observation_space("drone_1") is e.observation_space("drone_1")
+    assert e.action_space("drone_2") is e.action_space("drone_2")
+    assert e.action_space("drone_0").n == 5
+    e.reset(seed=0)
+    s = e.state()
+    assert s.shape == e.state_space.shape == ((3 + 3) * 6 * 7,)
+    assert e.state_space.contains(s)
+
+
+def test_pettingzoo_registry_makes_the_env() -> None:
+    import pettingzoo
+
+    import farmcover.env  # noqa: F401  (registers)
+
+    if not hasattr(pettingzoo, "make"):
+        pytest.skip("this PettingZoo has no registry")
+    par = pettingzoo.make("parallel", "farmcover/farmcover-v0", scenario=scenario(k=2))
+    assert par.possible_agents == ["drone_0", "drone_1"]

@@ -1,0 +1,153 @@
+"""Observation presets: hand-computed values, shapes, ranges, and observations always inside their space."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from env_helpers import scenario
+
+from farmcover.env.batch import EnvCore
+from farmcover.env.guidance import ZeroGuidance
+from farmcover.env.observations import ObservationBuilder
+from farmcover.sim import Sim
+
+
+def test_study_vector_by_hand() -> None:
+    # 5×5 field, one drone on (0, 1), one static shadow cell on (1, 1)
+    sc = scenario(rows=5, cols=5, k=1, clouds="static", preset="study", fleet={"count": 1, "start": [[0, 1]]})
+    sim = Sim(sc)
+    sim.reset(seeds=[0])
+    ob = ObservationBuilder(sc, sim, guidance=ZeroGuidance())
+    o = ob.build(sim)[0, 0]
+    assert o.shape == ob.space.shape == (2 + 3 + 81 + 1,)
+    np.testing.assert_allclose(o[:2], [0.0, 0.25])  # own position (row/4, col/4)
+    np.testing.assert_allclose(o[2:5], [1.0, 0.25, 0.0])  # obstacle present, one row south
+    m = o[5:86].reshape(9, 9)  # drone-centred map: centre (4, 4) is the drone's cell
+    assert m[4, 4] == 0.0  # covered start cell
+    assert m[5, 4] == -0.5  # the shadow on (1, 1)
+    assert m[4, 3] == 1.0 and m[4, 7] == 1.0  # free, not covered: (0, 0) and (0, 4)
+    assert m[3, 4] == -1.0 and m[4, 8] == -1.0  # north of the field, east of the field
+    assert (m == -1.0).sum() == 81 - 25
+    assert o[-1] == pytest.approx(1 / 25)
+
+
+def test_study_memory_and_guided_layout() -> None:
+    sc = scenario(rows=4, cols=3, k=2, clouds="grid", preset="study_memory")
+    sim = Sim(sc)
+    sim.reset(seeds=[0])
+    ob = ObservationBuilder(sc, sim, guidance=ZeroGuidance())
+    n_map = 7 * 5
+    assert ob.space.shape == (2 + 3 * 2 + 2 * 1 + 2 * n_map + 1,)
+    o = ob.build(sim)[0, 0]
+    nxt = sim.shadow_forecast(1)[0, 0]
+    mem = o[-1 - n_map : -1].reshape(7, 5)
+    r, c = sim.pos[0, 0]
+    np.testing.assert_allclose(mem[3 - r : 7 - r, 2 - c : 5 - c], nxt)  # grid cells inside the window
+
+
+class _OnePathCell:
+    """Guidance with weight 0.5 on cell (0, 2) for every drone."""
+
+    def reset(self, sim, env_ids=None) -> None:
+        return None
+
+    def guidance_map(self, sim) -> np.ndarray:
+        g = np.zeros((sim.B, sim.k, sim.H, sim.W), np.float32)
+        g[:, :, 0, 2] = 0.5
+        return g
+
+
+def test_study_guided_adds_guidance_to_the_map() -> None:
+    sc = scenario(
+        rows=3, cols=3, k=1, clouds="none", preset="study_guided", fleet={"count": 1, "start": [[0, 0]]}
+    )
+    sim = Sim(sc)
+    sim.reset(seeds=[0])
+    ob = ObservationBuilder(sc, sim, guidance=_OnePathCell())
+    m = ob.build(sim)[0, 0][2:-1].reshape(5, 5)
+    assert m[2, 4] == pytest.approx(1.5)  # (0, 2): free 1 + guidance 0.5
+    assert m[2, 3] == 1.0 and m[2, 2] == 0.0
+    assert ob.space.high.max() == 2.0
+
+
+def test_egocentric_channels_by_hand() -> None:
+    sc = scenario(
+        rows=5, cols=5, k=2, clouds="none", fleet={"count": 2, "start": [[0, 0], [1, 1]]},
+        observation={"window": 3, "overview": 3, "guidance": False},
+    )  # fmt: skip
+    sim = Sim(sc)
+    sim.reset(seeds=[0])
+    ob = ObservationBuilder(sc, sim)
+    o = ob.build(sim)[0, 0]
+    assert o.shape == (5 + 5, 3, 3)
+    inside = [[0, 0, 0], [0, 1, 1], [0, 1, 1]]
+    np.testing.assert_array_equal(o[0], inside)  # in-field
+    np.testing.assert_array_equal(o[1], [[0, 0, 0], [0, 1, 0], [0, 0, 1]])  # covered: both start cells
+    np.testing.assert_array_equal(o[2], np.zeros((3, 3)))  # no shadow
+    np.testing.assert_array_equal(o[3], inside)  # never shadowed within the horizon: 1
+    np.testing.assert_array_equal(o[4], [[0, 0, 0], [0, 0, 0], [0, 0, 1]])  # drone 1 on (1, 1)
+    # overview over 5×5 with 3 pixels: rows/cols blocks [0], [1, 2], [3, 4]
+    np.testing.assert_array_equal(o[5], np.ones((3, 3)))  # all free
+    np.testing.assert_allclose(o[6], [[1, 0, 0], [0, 0.25, 0], [0, 0, 0]])  # (0,0) and (1,1) covered
+    np.testing.assert_array_equal(o[8], [[0, 0, 0], [0, 1, 0], [0, 0, 0]])  # other drone
+    np.testing.assert_array_equal(o[9], [[1, 0, 0], [0, 0, 0], [0, 0, 0]])  # self
+    o1 = ob.build(sim)[0, 1]  # drone 1 sees drone 0 in its window's top-left corner
+    assert o1[4, 0, 0] == 1.0 and o1[4].sum() == 1.0
+
+
+def test_egocentric_uint8_is_255_times_float() -> None:
+    kw = {"rows": 8, "cols": 9, "k": 3, "clouds": "wind"}
+    f = EnvCore(scenario(**kw), 2)
+    u = EnvCore(scenario(**kw, observation={"dtype": "uint8"}), 2)
+    of, ou = f.reset(seeds=[3, 4]), u.reset(seeds=[3, 4])
+    assert ou.dtype == np.uint8
+    np.testing.assert_array_equal(ou, np.rint(of * 255).astype(np.uint8))
+
+
+def test_flat_layout_is_window_then_overview() -> None:
+    img = EnvCore(scenario(k=2, clouds="grid"), 1)
+    flat = EnvCore(scenario(k=2, clouds="grid", observation={"layout": "flat"}), 1)
+    a, b = img.reset(seeds=[5]), flat.reset(seeds=[5])
+    np.testing.assert_array_equal(b, a.reshape(1, 2, -1))
+    sc = scenario(k=2, observation={"layout": "flat", "window": 7, "overview": 4})
+    assert EnvCore(sc, 1).space.shape == (6 * 49 + 5 * 16,)
+
+
+def test_build_subset_of_envs_matches_full_build() -> None:
+    core = EnvCore(scenario(k=2, clouds="stochastic"), 4)
+    core.reset(seeds=[0, 1, 2, 3])
+    for _ in range(5):
+        core.step(np.random.default_rng(0).integers(0, 5, (4, 2)))
+    full = core.obs.build(core.sim)
+    np.testing.assert_array_equal(core.obs.build(core.sim, env_ids=np.array([2, 0])), full[[2, 0]])
+
+
+CASES = [
+    ("study", "grid", {}),
+    ("study", "static", {}),
+    ("study_memory", "stochastic", {}),
+    ("study_guided", "grid", {}),
+    ("egocentric", "wind", {}),
+    ("egocentric", "stochastic", {"dtype": "uint8"}),
+    ("egocentric", "grid", {"layout": "flat", "forecast": "shadow_next"}),
+    ("egocentric", "none", {"window": 9, "overview": 9}),
+]
+
+
+@pytest.mark.parametrize(("preset", "clouds", "obs"), CASES)
+def test_observations_always_inside_their_space(preset: str, clouds: str, obs: dict) -> None:
+    sc = scenario(rows=7, cols=6, k=3, clouds=clouds, preset=preset, max_steps=25, observation=obs)
+    core = EnvCore(sc, 6)
+    space = core.space
+    o = core.reset(seeds=list(range(6)))
+    rng = np.random.default_rng(0)
+    for t in range(120):
+        assert o.dtype == space.dtype
+        assert o.shape[2:] == space.shape
+        assert np.all(o >= space.low) and np.all(o <= space.high), f"step {t}"
+        assert np.isfinite(o).all()
+        res, o = core.step(rng.integers(0, 5, (6, 3)))
+        ended = np.flatnonzero(res.terminated | res.truncated)
+        if ended.size:
+            o[ended] = core.reset(env_ids=ended)
+    assert all(space.contains(o[b, i]) for b in range(6) for i in range(3))
