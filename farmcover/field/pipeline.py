@@ -237,9 +237,13 @@ def grid_from_file(
         raise
     rows, cols = free.shape
     bounds = (x0, y0 - rows * cell_size_m, x0 + cols * cell_size_m, y0)
-    outline, _, _ = rasterize(
-        _outline(geom_m), cell_size_m, cell_rule, min_fraction, max_cells, bounds=bounds, label=label
-    )
+    has_holes = any(len(p.interiors) for p in shapely.get_parts(geom_m) if p.geom_type == "Polygon")
+    if has_holes:
+        outline, _, _ = rasterize(
+            _outline(geom_m), cell_size_m, cell_rule, min_fraction, max_cells, bounds=bounds, label=label
+        )
+    else:
+        outline = free.copy()
 
     no_fly_info: list[dict[str, Any]] = []
     if no_fly:
