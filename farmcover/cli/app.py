@@ -67,11 +67,11 @@ def main(argv: list[str] | None = None) -> int:
         print("error: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # click usage errors carry their own exit code
-        import click
-
-        if isinstance(exc, click.ClickException):
-            print(f"error: {exc.format_message()}", file=sys.stderr)
-            return int(exc.exit_code)
+        # typer ≥ 0.29 vendors click as typer._click (no `click` package installed): match by interface
+        format_message, exit_code = getattr(exc, "format_message", None), getattr(exc, "exit_code", None)
+        if callable(format_message) and isinstance(exit_code, int):
+            print(f"error: {format_message()}", file=sys.stderr)
+            return exit_code
         raise
     return code if isinstance(code, int) else 0
 

@@ -235,3 +235,9 @@ def test_rolled_out_planner_plays_the_evaluated_episode(tmp_path: Path) -> None:
     for m, path in zip(missions.missions, planned.paths, strict=True):
         # every recorded step is flown or held: moves × step time + holds = steps × step time
         assert m.length_m / 10 + m.hold_s.sum() / 2 == pytest.approx(len(path) - 1)
+
+
+def test_missing_out_is_a_usage_error(anchored: Path, capsys) -> None:
+    assert main(["plan", str(anchored)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["error: Missing option '--out'."]
