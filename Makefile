@@ -35,6 +35,9 @@ format: $(STAMP)  ## apply ruff format and safe fixes
 	$(BIN)/ruff format farmcover tests
 	$(BIN)/ruff check --fix farmcover tests
 
+train: $(STAMP)  ## short PPO run on two_drones (minutes on 2 cores); the policy lands in runs/two_drones
+	$(BIN)/farmcover train scenarios/two_drones.yaml --quick --out runs/two_drones $(if $(wildcard runs/two_drones/run.json),--resume,)
+
 bench: $(STAMP)  ## environment and planner benchmarks (numbers for docs/results.md)
 	$(BIN)/farmcover benchmark env
 	$(BIN)/farmcover benchmark planners

@@ -65,7 +65,15 @@ def test_small_cnn_takes_11x11_images(tiny) -> None:
     assert isinstance(model.policy.features_extractor, SmallCnn)
     actions, _ = model.predict(np.zeros((3, 11, 11, 11), np.float32), deterministic=True)
     assert actions.shape == (3,)
-    assert model.policy.features_extractor.features_dim == 128
+    fe = model.policy.features_extractor
+    assert fe.features_dim == 128
+    assert fe.linear[0].in_features == 32 * 4 * 4  # 11 → 9 (3×3) → 4 (3×3, stride 2)
+
+
+@pytest.mark.parametrize("side", [3, 5, 7])
+def test_small_cnn_takes_any_side_from_3(side: int) -> None:
+    fe = SmallCnn(gym.spaces.Box(0, 1, (6, side, side), np.float32))
+    assert fe(torch.zeros((2, 6, side, side))).shape == (2, 128)
 
 
 def test_shaping_takes_ppo_discount(make_scenario, tiny_yaml: str) -> None:
