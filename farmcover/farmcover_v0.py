@@ -151,8 +151,8 @@ def _validated(model: Any, data: dict[str, Any], where: str) -> Any:
         return model.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
-        loc = ".".join(str(x) for x in err["loc"])
-        raise ScenarioError(f"farmcover_v0: {where}.{loc}: {err['msg']}") from None
+        loc = ".".join([where, *(str(x) for x in err["loc"])])
+        raise ScenarioError(f"farmcover_v0: {loc}: {err['msg']}") from None
 
 
 class raw_env(ParallelEnv):

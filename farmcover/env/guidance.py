@@ -60,15 +60,15 @@ class PlannerGuidance:
     def __init__(self, planner: Any) -> None:
         self.planner = planner
         self._t: np.ndarray | None = None
-        self._sim_id: int | None = None
+        self._sim: Any = None  # a reference, not id(): identity survives pickling
 
     def reset(self, sim: Any, env_ids: np.ndarray | None = None) -> None:
-        if self._t is None or self._sim_id != id(sim) or env_ids is None:
+        if self._t is None or self._sim is not sim or env_ids is None:
             self.planner.reset(sim)
         else:
             self.planner.reset(sim, env_ids=np.asarray(env_ids, dtype=np.int64))
         self._t = np.array(sim.t, copy=True)
-        self._sim_id = id(sim)
+        self._sim = sim
 
     def next_cells(self, sim: Any) -> np.ndarray:
         """``int64[B, k, 2]``: each drone's next planned cell (for the shaping reward)."""
@@ -80,7 +80,7 @@ class PlannerGuidance:
         return np.asarray(self.planner.guidance_map(sim), dtype=np.float32)
 
     def _sync(self, sim: Any) -> None:
-        if self._t is None or self._sim_id != id(sim) or self._t.shape != sim.t.shape:
+        if self._t is None or self._sim is not sim or self._t.shape != sim.t.shape:
             self.reset(sim)
         else:
             went_back = np.flatnonzero(sim.t < self._t)
