@@ -100,13 +100,13 @@ def test_reset_without_seed_continues_the_stream() -> None:
 
 def test_bad_arguments_are_farmcover_errors() -> None:
     sc = scenario(k=1)
-    with pytest.raises(FarmcoverError, match="unknown argument.*colour"):
+    with pytest.raises(FarmcoverError, match=r"unknown argument.*colour"):
         farmcover_v0.parallel_env(sc, colour="red")
     with pytest.raises(FarmcoverError, match="render_mode"):
         farmcover_v0.parallel_env(sc, render_mode="ascii")
-    with pytest.raises(FarmcoverError, match="observation: .*window must be odd"):
+    with pytest.raises(FarmcoverError, match=r"observation: .*window must be odd"):
         farmcover_v0.parallel_env(sc, window=4)
-    with pytest.raises(FarmcoverError, match="observation.dtype"):
+    with pytest.raises(FarmcoverError, match=r"observation.dtype"):
         farmcover_v0.parallel_env(sc, dtype="int8")
     with pytest.raises(FarmcoverError, match="max_cycles"):
         farmcover_v0.parallel_env(sc, max_cycles=0)

@@ -52,5 +52,5 @@ def test_same_trajectory_as_farmcover_v0() -> None:
 
 
 def test_fleet_scenario_is_refused() -> None:
-    with pytest.raises(ScenarioError, match="fleet.count: 1"):
+    with pytest.raises(ScenarioError, match=r"fleet\.count: 1"):
         SingleDroneEnv(scenario(k=2))
