@@ -294,8 +294,9 @@ class Sim:
     def shadow_forecast(self, steps: int) -> NDArray[np.float32]:
         """``float32[B, steps, H, W]``: probability that each cell is shadowed at ``t+1 … t+steps``.
 
-        Exact (0/1) for ``none``, ``static`` and ``wind`` (within ``clouds.forecast_horizon`` steps), the mean
-        cloud path for ``stochastic``, the random walk's marginal for ``grid`` (first step exact).
+        Exact (0/1) for ``none``, ``static`` and ``wind`` (within ``clouds.forecast_horizon`` steps); for
+        ``stochastic`` the ellipses at their expected centres blurred by the spread of the drift; for ``grid``
+        the random walk's marginal (first step exact). No random number is drawn.
         """
         steps = int(steps)
         if steps < 0:

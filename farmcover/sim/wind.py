@@ -34,10 +34,13 @@ capacity per environment is ``ceil(μ + 6√μ + 8)`` for a mean count ``μ``; s
 with stationary standard deviation ``drift_mps`` per axis and correlation time ``drift_tau_s``: per step
 ``d ← ρ d + σ √(1 − ρ²) ε`` with ``ρ = exp(−step_s / drift_tau_s)`` and ``ε`` standard normal, the new drift
 applied before the move; new clouds draw ``d`` from the stationary law. Clouds leaving the rectangle on
-any side are dropped. The forecast is the *mean path*: the drift's conditional mean decays as ``ρ^s d``, so
-the expected centre ``s`` steps ahead is ``centre + s·wind + d·ρ(1 − ρ^s)/(1 − ρ)``; the forecast gives the
-0/1 shadow of the ellipses at their expected centres (an expectation of the cloud positions, not a
-probability of shadow).
+any side are dropped. The forecast is an expectation: the drift's conditional mean decays as ``ρ^s d``, so
+the expected centre ``s`` steps ahead is ``centre + s·wind + d·ρ(1 − ρ^s)/(1 − ρ)`` (the mean path), and
+the centre is Gaussian around it with standard deviation ``σ_s = σ√(1 − ρ²)/(1 − ρ) · √(Σ_{m≤s}(1 − ρ^m)²)``
+per axis. A cell at signed distance ``d`` from the outline (along the ray from the centre, positive inside,
+local radius ``r``) is shadowed with probability ``Φ((d − σ_s²/(2r)) / σ_s)`` — the curvature term keeps
+the expected shadow area equal to the ellipse's — and clouds combine as independent,
+``1 − Π(1 − P_k)``. With ``drift_mps = 0`` this is the exact 0/1 forecast of ``wind``.
 """
 
 from __future__ import annotations
@@ -154,10 +157,11 @@ class WindClouds(CloudModel):
 
     # ------------------------------------------------------------------ forecast
     def shadow_forecast(self, steps: int, t: NDArray[np.int64]) -> NDArray[np.float32]:
-        out = np.zeros((self.B, steps, self.H, self.W), dtype=bool)
+        out = np.zeros((self.B, steps, self.H, self.W), dtype=np.float32)
         if steps > 0:
-            _wind_forecast(self.params, *self._state(), out)  # type: ignore[call-arg]
-        return out.astype(np.float32)
+            kernel = _stochastic_forecast if self.stochastic else _wind_forecast
+            kernel(self.params, *self._state(), out)  # type: ignore[call-arg]
+        return out
 
     def time_available(self, horizon: int, t: NDArray[np.int64]) -> NDArray[np.int32]:
         """First shadowed step per cell, solved per cloud (constant velocity: a quadratic in s).
@@ -381,11 +385,10 @@ def _wind_advance(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, b
 
 @numba.njit(cache=True)
 def _wind_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, out):
+    """0/1 shadow of the clouds moved on by the wind, at steps 1 … steps."""
     B, steps = out.shape[0], out.shape[1]
     vx = p[_VX]
     vy = p[_VY]
-    stoch = p[_STOCH] > 0.0
-    rho = p[_RHO]
     for b in range(B):
         for c in range(x0.shape[1]):
             if not alive[b, c]:
@@ -393,11 +396,74 @@ def _wind_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, out):
             for s in range(1, steps + 1):
                 px = x0[b, c] + (age[b, c] + s) * vx + ox[b, c]
                 py = y0[b, c] + (age[b, c] + s) * vy + oy[b, c]
-                if stoch:
-                    g = rho * (1.0 - rho**s) / (1.0 - rho) if rho < 1.0 else float(s)
-                    px += dvx[b, c] * g
-                    py += dvy[b, c] * g
                 _paint_ellipse(out[b, s - 1], px, py, a[b, c], b_[b, c], ct[b, c], st[b, c])
+
+
+@numba.njit(cache=True)
+def _stochastic_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, out):
+    """Shadow probability: each ellipse at its expected centre, blurred by the spread of its centre.
+
+    After ``s`` steps a centre is Gaussian around the mean path with standard deviation
+    ``σ_s = σ_e / (1 − ρ) · sqrt(Σ_{m=1..s} (1 − ρ^m)²)`` per axis; a cell at signed distance ``d`` from
+    the outline (measured along the ray from the centre, positive inside) is in shadow with probability
+    ``Φ(d / σ_s)``; clouds are combined as independent: ``1 − Π (1 − P_k)``.
+    """
+    B, steps, H, W = out.shape
+    vx = p[_VX]
+    vy = p[_VY]
+    rho = p[_RHO]
+    sige = p[_SIGE]
+    sig = np.zeros(steps + 1)
+    gain = np.zeros(steps + 1)
+    acc = 0.0
+    for s in range(1, steps + 1):
+        if rho < 1.0:
+            acc += (1.0 - rho**s) ** 2
+            sig[s] = sige / (1.0 - rho) * math.sqrt(acc)
+            gain[s] = rho * (1.0 - rho**s) / (1.0 - rho)
+        else:
+            acc += float(s) ** 2
+            sig[s] = sige * math.sqrt(acc)
+            gain[s] = float(s)
+    for b in range(B):
+        for k in range(x0.shape[1]):
+            if not alive[b, k]:
+                continue
+            A = a[b, k]
+            Bb = b_[b, k]
+            cth = ct[b, k]
+            sth = st[b, k]
+            ia = 1.0 / (A * A)
+            ib = 1.0 / (Bb * Bb)
+            for s in range(1, steps + 1):
+                px = x0[b, k] + (age[b, k] + s) * vx + ox[b, k] + dvx[b, k] * gain[s]
+                py = y0[b, k] + (age[b, k] + s) * vy + oy[b, k] + dvy[b, k] * gain[s]
+                sg = sig[s]
+                if sg < 1e-9:
+                    _paint_ellipse(out[b, s - 1], px, py, A, Bb, cth, sth)
+                    continue
+                ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2) + 4.0 * sg
+                ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2) + 4.0 * sg
+                c0 = max(0, math.ceil(px - ex - 0.5))
+                c1 = min(W - 1, math.floor(px + ex - 0.5))
+                r0 = max(0, math.ceil(py - ey - 0.5))
+                r1 = min(H - 1, math.floor(py + ey - 0.5))
+                scale = 1.0 / (sg * math.sqrt(2.0))
+                for r in range(r0, r1 + 1):
+                    dy = r + 0.5 - py
+                    for c in range(c0, c1 + 1):
+                        dx = c + 0.5 - px
+                        u = dx * cth + dy * sth
+                        w = dy * cth - dx * sth
+                        rn = math.sqrt(u * u * ia + w * w * ib)
+                        d = math.sqrt(dx * dx + dy * dy)
+                        rdir = d / rn if rn > 1e-12 else Bb
+                        # signed distance along the ray, less the curvature term σ²/(2 r) that keeps
+                        # the blurred shadow's area equal to the ellipse's (exact to first order for a disk)
+                        sd = rdir - d - sg * sg / (2.0 * rdir)
+                        prob = 0.5 * (1.0 + math.erf(sd * scale))
+                        o = out[b, s - 1, r, c]
+                        out[b, s - 1, r, c] = 1.0 - (1.0 - o) * (1.0 - prob)
 
 
 @numba.njit(cache=True)

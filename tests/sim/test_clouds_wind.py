@@ -153,3 +153,27 @@ def test_time_available_kept_up_to_date_equals_solving_afresh() -> None:
         sim.step(rng.integers(0, 5, size=(4, 1)))
         if step % 25 == 24:
             sim.reset(env_ids=[step % 4])
+
+
+def test_stochastic_forecast_is_calibrated_against_monte_carlo() -> None:
+    # 400 copies of the same clouds (same seed), each then given its own drift noise
+    n, steps = 400, 10
+    sim = make(
+        20, 20, batch=n, model="stochastic", wind_speed_mps=6, shadow_fraction=0.35, radius_m=(20, 60),
+        drift_mps=3.0, drift_tau_s=20.0,
+    )  # fmt: skip
+    sim.reset(seeds=[7] * n)
+    for b in range(n):
+        sim.rng.buf[b] = np.random.default_rng(1000 + b).random(sim.rng.block)
+        sim.rng.pos[b] = 0
+    fc = sim.shadow_forecast(steps)[0]
+    assert ((fc > 0.05) & (fc < 0.95)).sum() > 50  # a real probability, not a 0/1 mask
+    seen = np.zeros((steps, 20, 20))
+    for s in range(steps):
+        sim.step(np.full((n, 1), STAY))
+        seen[s] = sim.shadow.mean(axis=0)
+    err = np.abs(seen - fc)
+    assert err.mean() < 0.025 and err.max() < 0.3  # Monte Carlo noise alone is ~0.02 per cell
+    assert abs((seen - fc).mean()) < 0.01  # no bias: the blurred shadow keeps the ellipses' area
+    # the 0/1 shadow at the expected centres does far worse ten steps ahead
+    assert err[-1].mean() < 0.5 * np.abs(seen[-1] - (fc[-1] > 0.5)).mean()
