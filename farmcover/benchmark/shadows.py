@@ -57,18 +57,19 @@ DEFAULT_SEEDS = tuple(range(8))
 #: cells of margin around the sensor array in the simulated field
 MARGIN_CELLS = 2
 #: ``radius_m`` ranges tried by the grid search (metres, semi-major axis)
-RADIUS_GRID: tuple[tuple[float, float], ...] = (
-    (25.0, 250.0),
-    (25.0, 500.0),
-    (50.0, 500.0),
-    (50.0, 1000.0),
-    (100.0, 1000.0),
-    (100.0, 2000.0),
-    (200.0, 1000.0),
-    (300.0, 1500.0),
+RADIUS_GRID: tuple[tuple[float, float], ...] = tuple(
+    (lo, hi)
+    for lo in (10.0, 25.0, 50.0, 100.0)
+    for hi in (100.0, 150.0, 250.0, 500.0, 1000.0, 1500.0)
+    if lo < hi
 )
 #: ``aspect`` ranges tried with the best radius range
 ASPECT_GRID: tuple[tuple[float, float], ...] = ((0.5, 1.0), (0.2, 1.0), (0.8, 1.0))
+#: two independent cloud populations (small, large) OR-ed together: a heavier-tailed size mix than one
+#: uniform radius range; ``share`` is the large population's part of ``−ln(1 − shadow_fraction)``
+MIXTURE_SMALL_M = (25.0, 250.0)
+MIXTURE_LARGE_M = (300.0, 1500.0)
+MIXTURE_SHARES = (0.25, 0.5, 0.75)
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -289,6 +290,8 @@ class ShadowStats:
     fraction_per_point: FloatArray
     durations_s: IntArray
     gaps_s: IntArray
+    #: length of each point's record in seconds
+    seconds: int = 0
 
     @property
     def fraction(self) -> float:
@@ -308,8 +311,12 @@ class ShadowStats:
                 "max": int(a.max()),
             }
 
+        hours = self.seconds / 3600.0 if self.seconds else float("nan")
         return {
             "fraction_shaded": round(self.fraction, 4),
+            "shadows_per_point_hour": round(
+                self.durations_s.size / (self.fraction_per_point.size * hours), 2
+            ),
             "fraction_min": round(float(self.fraction_per_point.min()), 4),
             "fraction_max": round(float(self.fraction_per_point.max()), 4),
             "durations_s": q(self.durations_s),
@@ -326,6 +333,7 @@ def shadow_statistics(shaded: Any) -> ShadowStats:
         fraction_per_point=m.mean(axis=0).astype(np.float64),
         durations_s=run_lengths(m, value=True),
         gaps_s=run_lengths(m, value=False),
+        seconds=int(m.shape[0]),
     )
 
 
@@ -441,10 +449,11 @@ def melpitz_scenario(
 
 def simulate_point_shadows(
     scenario: Any, rows: IntArray, cols: IntArray, seeds: Sequence[int], steps: int = 3600
-) -> BoolArray:
+) -> tuple[BoolArray, float]:
     """Run the ``wind`` model ``steps`` steps on ``len(seeds)`` envs: ``bool[steps+1, len(seeds)·points]``.
 
     Sample 0 is the shadow right after reset; the drone stays put (its coverage does not matter here).
+    Also returns the factor the model scaled ``radius_m`` by to fit the field (1.0 when it did not).
     """
     from farmcover.sim import Sim
     from farmcover.sim.actions import STAY
@@ -457,7 +466,7 @@ def simulate_point_shadows(
     for t in range(1, steps + 1):
         sim.step(actions)
         out[t] = sim.shadow[:, rows, cols]
-    return out.reshape(steps + 1, -1)
+    return out.reshape(steps + 1, -1), float(getattr(sim.clouds, "radius_scale", 1.0))
 
 
 def ks_statistic(a: Any, b: Any) -> tuple[float, float]:
@@ -593,8 +602,11 @@ def simulate(
     aspect: tuple[float, float] | None = None,
     wind_from_deg: float = 270.0,
     steps: int | None = None,
-) -> ShadowStats:
-    """Shadow statistics of the ``wind`` model at the sensor cells over the same length as the series."""
+) -> tuple[ShadowStats, float]:
+    """Shadow statistics of the ``wind`` model at the sensor cells over the same length as the series.
+
+    Returns the statistics and the factor the model applied to ``radius_m`` to fit the field.
+    """
     n_steps = int(series.ghi.shape[0] - 1) if steps is None else int(steps)
     scenario, rows, cols = melpitz_scenario(
         series,
@@ -604,7 +616,8 @@ def simulate(
         wind_from_deg=wind_from_deg,
         steps=n_steps,
     )
-    return shadow_statistics(simulate_point_shadows(scenario, rows, cols, seeds, n_steps))
+    mask, scale = simulate_point_shadows(scenario, rows, cols, seeds, n_steps)
+    return shadow_statistics(mask), scale
 
 
 def tune(
@@ -620,7 +633,7 @@ def tune(
     trials: list[dict[str, Any]] = []
 
     def trial(radius: tuple[float, float], aspect: tuple[float, float] | None) -> dict[str, Any]:
-        st = simulate(
+        st, scale = simulate(
             series,
             shadow_fraction=measured.fraction,
             seeds=seeds,
@@ -631,6 +644,7 @@ def tune(
         ks, _ = ks_statistic(measured.durations_s, st.durations_s)
         row = {
             "radius_m": list(radius),
+            "radius_effective_m": [round(radius[0] * scale, 1), round(radius[1] * scale, 1)],
             "aspect": None if aspect is None else list(aspect),
             "ks_durations": round(ks, 4),
             "fraction_simulated": round(st.fraction, 4),
@@ -647,6 +661,34 @@ def tune(
         if row["ks_durations"] < best["ks_durations"]:
             best = row
     return {"best": best, "trials": trials}
+
+
+def simulate_mixture(
+    series: IrradianceSeries,
+    *,
+    shadow_fraction: float,
+    share_large: float,
+    seeds: Sequence[int],
+    small_m: tuple[float, float] = MIXTURE_SMALL_M,
+    large_m: tuple[float, float] = MIXTURE_LARGE_M,
+    wind_from_deg: float = 270.0,
+) -> ShadowStats:
+    """Two independent ``wind`` populations, small and large clouds, whose shadows are OR-ed.
+
+    The union of two independent Poisson ellipse fields is one Poisson field whose size law is the mixture,
+    so this measures what a heavier-tailed radius distribution would give without changing the model. The
+    fractions multiply: ``1 − f = (1 − f_small)(1 − f_large)`` with ``f_large = 1 − (1 − f)^share``.
+    """
+    n_steps = int(series.ghi.shape[0] - 1)
+    masks = []
+    for radius, share, offset in ((small_m, 1.0 - share_large, 0), (large_m, share_large, 100_000)):
+        f = 1.0 - (1.0 - shadow_fraction) ** share
+        scenario, rows, cols = melpitz_scenario(
+            series, shadow_fraction=f, radius_m=radius, wind_from_deg=wind_from_deg, steps=n_steps
+        )
+        mask, _ = simulate_point_shadows(scenario, rows, cols, [s + offset for s in seeds], n_steps)
+        masks.append(mask)
+    return shadow_statistics(masks[0] | masks[1])
 
 
 def run(
@@ -728,10 +770,13 @@ def run(
         },
     }
     sims: dict[str, ShadowStats] = {}
-    default_stats = simulate(series, shadow_fraction=measured.fraction, seeds=seeds, wind_from_deg=wind_from)
+    default_stats, default_scale = simulate(
+        series, shadow_fraction=measured.fraction, seeds=seeds, wind_from_deg=wind_from
+    )
     sims[f"wind, defaults (radius {defaults.radius_m[0]:g}–{defaults.radius_m[1]:g} m)"] = default_stats
     result["defaults"] = {
         "radius_m": list(defaults.radius_m),
+        "radius_effective_m": [round(r * default_scale, 1) for r in defaults.radius_m],
         "aspect": list(defaults.aspect),
         **compare(measured, default_stats),
     }
@@ -741,7 +786,7 @@ def run(
         radius = (float(best["radius_m"][0]), float(best["radius_m"][1]))
         a = best["aspect"]
         aspect = defaults.aspect if a is None else (float(a[0]), float(a[1]))
-        tuned_stats = simulate(
+        tuned_stats, tuned_scale = simulate(
             series,
             shadow_fraction=measured.fraction,
             seeds=seeds,
@@ -751,8 +796,52 @@ def run(
         )
         label = f"wind, tuned (radius {radius[0]:g}–{radius[1]:g} m, aspect {aspect[0]:g}–{aspect[1]:g})"
         sims[label] = tuned_stats
-        result["tuned"] = {"radius_m": list(radius), "aspect": list(aspect), **compare(measured, tuned_stats)}
+        result["tuned"] = {
+            "radius_m": list(radius),
+            "radius_effective_m": [round(r * tuned_scale, 1) for r in radius],
+            "aspect": list(aspect),
+            **compare(measured, tuned_stats),
+        }
         result["grid_search"] = search["trials"]
+        mixtures = []
+        best_mix: tuple[float, ShadowStats] | None = None
+        for share in MIXTURE_SHARES:
+            st = simulate_mixture(
+                series,
+                shadow_fraction=measured.fraction,
+                share_large=share,
+                seeds=seeds,
+                wind_from_deg=wind_from,
+            )
+            row = {
+                "small_radius_m": list(MIXTURE_SMALL_M),
+                "large_radius_m": list(MIXTURE_LARGE_M),
+                "share_large": share,
+                **compare(measured, st),
+            }
+            mixtures.append(row)
+            if best_mix is None or row["ks_durations"] < compare(measured, best_mix[1])["ks_durations"]:
+                best_mix = (share, st)
+        result["mixtures"] = mixtures
+        # does the ranking of defaults and tuned values survive another threshold?
+        by_threshold = []
+        for th in SENSITIVITY_THRESHOLDS:
+            m_th, _ = measure(series, th)
+            row: dict[str, Any] = {"threshold": th, "fraction_measured": round(m_th.fraction, 4)}
+            for name, rad, asp in (("defaults", None, None), ("tuned", radius, aspect)):
+                st_th, _ = simulate(
+                    series,
+                    shadow_fraction=m_th.fraction,
+                    seeds=seeds[: max(2, len(seeds) // 2)],
+                    radius_m=rad,
+                    aspect=asp,
+                    wind_from_deg=wind_from,
+                )
+                row[f"ks_durations_{name}"] = round(ks_statistic(m_th.durations_s, st_th.durations_s)[0], 4)
+            by_threshold.append(row)
+        result["threshold_sensitivity"] = by_threshold
+        if best_mix is not None:
+            sims[f"two populations ({best_mix[0]:g} of the shadow in large clouds)"] = best_mix[1]
     result["wall_s"] = round(time.perf_counter() - t0, 1)
     if out_dir is not None:
         out = Path(out_dir)
