@@ -827,7 +827,7 @@ def run(
         by_threshold = []
         for th in SENSITIVITY_THRESHOLDS:
             m_th, _ = measure(series, th)
-            row: dict[str, Any] = {"threshold": th, "fraction_measured": round(m_th.fraction, 4)}
+            th_row: dict[str, Any] = {"threshold": th, "fraction_measured": round(m_th.fraction, 4)}
             for name, rad, asp in (("defaults", None, None), ("tuned", radius, aspect)):
                 st_th, _ = simulate(
                     series,
@@ -837,8 +837,10 @@ def run(
                     aspect=asp,
                     wind_from_deg=wind_from,
                 )
-                row[f"ks_durations_{name}"] = round(ks_statistic(m_th.durations_s, st_th.durations_s)[0], 4)
-            by_threshold.append(row)
+                th_row[f"ks_durations_{name}"] = round(
+                    ks_statistic(m_th.durations_s, st_th.durations_s)[0], 4
+                )
+            by_threshold.append(th_row)
         result["threshold_sensitivity"] = by_threshold
         if best_mix is not None:
             sims[f"two populations ({best_mix[0]:g} of the shadow in large clouds)"] = best_mix[1]
