@@ -8,9 +8,8 @@ with ``x0, y0`` the west and north edges of the geometry's bounding box. Two rul
     holes are outside). Computed by an even-odd scanline through the cell centres (numba), with cells whose
     centre lies within 1e-7 cells of the boundary decided exactly by ``shapely.contains_xy``.
 ``fraction``
-    a cell is in when the share of its area inside the geometry is at least ``min_fraction``. Cells not
-    touched by the boundary are wholly in or out (decided by their centre); cells the boundary passes
-    through get their exact share from ``shapely.intersection``.
+    a cell is in when the share of its area inside the geometry is at least ``min_fraction``. The share is
+    computed exactly for every cell in one pass per row (numba): see ``_coverage``.
 
 A grid over ``max_cells`` cells is refused before anything is allocated.
 """
@@ -110,28 +109,62 @@ def _scan_centres(edges, x0, y0, s, rows, cols, out, amb_cells, amb_rows):
 
 
 @numba.njit(cache=True)
-def _touched(edges, x0, y0, s, rows, cols, out):
-    # every cell an edge passes through or touches (a superset is fine: these get an exact share)
-    for e in range(edges.shape[0]):
-        ua = (edges[e, 0] - x0) / s
-        va = (y0 - edges[e, 1]) / s
-        ub = (edges[e, 2] - x0) / s
-        vb = (y0 - edges[e, 3]) / s
-        steps = math.ceil(max(abs(ub - ua), abs(vb - va))) + 1
-        for i in range(steps):
-            t0 = i / steps
-            t1 = (i + 1) / steps
-            pu0 = ua + t0 * (ub - ua)
-            pu1 = ua + t1 * (ub - ua)
-            pv0 = va + t0 * (vb - va)
-            pv1 = va + t1 * (vb - va)
-            c0 = max(0, math.floor(min(pu0, pu1) - 1e-9))
-            c1 = min(cols - 1, math.floor(max(pu0, pu1) + 1e-9))
-            r0 = max(0, math.floor(min(pv0, pv1) - 1e-9))
-            r1 = min(rows - 1, math.floor(max(pv0, pv1) + 1e-9))
-            for r in range(r0, r1 + 1):
-                for c in range(c0, c1 + 1):
-                    out[r, c] = True
+def _antiderivative(u: float) -> float:
+    # ∫ clamp(v, 0, 1) dv from 0 to u (0 for u ≤ 0)
+    if u <= 0.0:
+        return 0.0
+    if u <= 1.0:
+        return 0.5 * u * u
+    return u - 0.5
+
+
+@numba.njit(cache=True)
+def _coverage(edges, x0, y0, s, rows, cols, out):
+    # Exact share of each cell inside the polygon. For a cell [c, c+1] × [ya, yb] (cell units), the
+    # boundary mapped by clamping into the cell keeps its winding number around interior points, so the
+    # share is Σ over edges of ∫ (clamp(x, c, c+1) − c) dy along the edge clamped to the row's band:
+    # pieces outside the band become horizontal (dy = 0), pieces left of the cell add dy, pieces right of
+    # it add nothing, and the rest has a closed form through the antiderivative of clamp.
+    n = edges.shape[0]
+    diff = np.zeros(cols + 1)
+    for r in range(rows):
+        ya = -(r + 1.0)
+        yb = -float(r)
+        diff[:] = 0.0
+        for e in range(n):
+            x1 = (edges[e, 0] - x0) / s
+            y1 = (edges[e, 1] - y0) / s
+            x2 = (edges[e, 2] - x0) / s
+            y2 = (edges[e, 3] - y0) / s
+            if y1 == y2:
+                continue
+            if max(y1, y2) <= ya or min(y1, y2) >= yb:
+                continue
+            ta = (ya - y1) / (y2 - y1)
+            tb = (yb - y1) / (y2 - y1)
+            t0 = max(0.0, min(ta, tb))
+            t1 = min(1.0, max(ta, tb))
+            px = x1 + t0 * (x2 - x1)
+            py = y1 + t0 * (y2 - y1)
+            qx = x1 + t1 * (x2 - x1)
+            qy = y1 + t1 * (y2 - y1)
+            dy = qy - py
+            xmin = min(px, qx)
+            xmax = max(px, qx)
+            c_lo = math.floor(xmin)
+            k = min(max(c_lo, 0), cols)
+            diff[0] += dy
+            diff[k] -= dy
+            dx = qx - px
+            for c in range(max(c_lo, 0), min(math.floor(xmax), cols - 1) + 1):
+                if abs(dx) < 1e-9:
+                    out[r, c] += min(max(0.5 * (px + qx) - c, 0.0), 1.0) * dy
+                else:
+                    out[r, c] += dy / dx * (_antiderivative(qx - c) - _antiderivative(px - c))
+        run = 0.0
+        for c in range(cols):
+            run += diff[c]
+            out[r, c] += run
 
 
 def centre_mask(geom: Any, x0: float, y0: float, s: float, rows: int, cols: int) -> NDArray[np.bool_]:
@@ -156,41 +189,15 @@ def centre_mask(geom: Any, x0: float, y0: float, s: float, rows: int, cols: int)
 
 
 def fraction_map(geom: Any, x0: float, y0: float, s: float, rows: int, cols: int) -> NDArray[np.float32]:
-    """Share of each cell's area inside ``geom`` (0…1); exact on boundary cells."""
+    """Exact share of each cell's area inside ``geom`` (0…1)."""
     import shapely
 
-    frac = centre_mask(geom, x0, y0, s, rows, cols).astype(np.float32)
-    edges = _edges(geom)
+    out = np.zeros((rows, cols), dtype=np.float64)
+    edges = _edges(shapely.orient_polygons(geom, exterior_cw=False))
     if edges.shape[0] == 0:
-        return frac
-    touched = np.zeros((rows, cols), dtype=np.bool_)
-    _touched(edges, float(x0), float(y0), float(s), rows, cols, touched)
-    rr, cc = np.nonzero(touched)
-    if rr.size == 0:
-        return frac
-    # clip to bands of rows, then to one strip per row: each intersection stays small even for large fields
-    starts = np.flatnonzero(np.r_[True, rr[1:] != rr[:-1]])
-    ends = np.r_[starts[1:], rr.size]
-    area = s * s
-    xmax = x0 + cols * s
-    band_rows = 32
-    band_id = -1
-    band: Any = None
-    for a, b in zip(starts, ends, strict=True):
-        r = int(rr[a])
-        if r // band_rows != band_id:
-            band_id = r // band_rows
-            btop = y0 - band_id * band_rows * s
-            band = shapely.clip_by_rect(geom, x0, btop - band_rows * s, xmax, btop)
-        ytop = y0 - r * s
-        strip = shapely.clip_by_rect(band, x0, ytop - s, xmax, ytop)
-        if shapely.is_empty(strip):
-            frac[r, cc[a:b]] = 0.0
-            continue
-        xl = x0 + cc[a:b] * s
-        boxes = shapely.box(xl, ytop - s, xl + s, ytop)
-        frac[r, cc[a:b]] = np.clip(shapely.area(shapely.intersection(strip, boxes)) / area, 0.0, 1.0)
-    return frac
+        return out.astype(np.float32)
+    _coverage(edges, float(x0), float(y0), float(s), rows, cols, out)
+    return np.clip(out, 0.0, 1.0).astype(np.float32)
 
 
 def rasterize(

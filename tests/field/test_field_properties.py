@@ -8,7 +8,7 @@ import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from farmcover.field.raster import rasterize
+from farmcover.field.raster import fraction_map, rasterize
 from farmcover.field.repair import Dropped, repair_polygonal
 
 coord = st.floats(min_value=0.0, max_value=50.0, allow_nan=False, allow_infinity=False)
@@ -68,6 +68,9 @@ def test_raster_cells_lie_in_field_and_area_matches(shell, cell, rule, min_fract
     band = shapely.intersects(geom.boundary, boxes)
     assert not (m & (inside == 0)).any()  # a covered cell always overlaps the field
     assert abs(m.sum() * cell * cell - geom.area) <= band.sum() * cell * cell + 1e-6
+    # the fraction kernel's shares equal shapely's intersection areas
+    frac = fraction_map(geom, x0, y0, cell, *mask.shape).ravel()
+    np.testing.assert_allclose(frac, inside, atol=1e-5)
     # cells away from the boundary are decided exactly
     interior = ~band
     np.testing.assert_array_equal(m[interior], inside[interior] > 0.5)
