@@ -190,3 +190,39 @@ def test_no_fly_blocks_every_cell_it_touches(tmp_path: Path) -> None:
         assert not g.free[:, 0].any() and g.blocked[:, 0].all()
         assert g.n_free == 12 - 4 and int(g.blocked.sum()) == 4 + 4
         assert g.info["no_fly"][0]["source"] == str(nf)
+
+
+def test_geopackage_layers(tmp_path: Path) -> None:
+    import numpy as np
+    from pyogrio import raw
+
+    p = tmp_path / "farm.gpkg"
+    for layer, size in (("fields", 100.0), ("plots", 50.0)):
+        wkt = shapely.box(500000, 5760000, 500000 + size, 5760100).wkt
+        raw.write(
+            p,
+            shapely.to_wkb(shapely.from_wkt([wkt])),
+            [np.array([layer], dtype=object)],
+            ["name"],
+            layer=layer,
+            driver="GPKG",
+            geometry_type="Polygon",
+            crs="EPSG:32632",
+            append=p.exists(),
+        )
+    f = read_field(p, layer="plots")
+    assert f.features[0].name == "plots"
+    assert shapely.area(f.features[0].geometry) == pytest.approx(5000.0)
+
+
+def test_shapefile_without_shx(tmp_path: Path) -> None:
+    from farmcover.errors import FieldImportError
+
+    shp = write_shapefile(
+        tmp_path / "s",
+        ["POLYGON ((500000 5760000, 500100 5760000, 500100 5760100, 500000 5760100, 500000 5760000))"],
+        ["a"],
+    )
+    shp.with_suffix(".shx").unlink()
+    with pytest.raises(FieldImportError, match=r"index fields\.shx is missing"):
+        read_field(shp)
