@@ -72,3 +72,52 @@ def bench_core(
         "runs": runs,
         "episodes": int(statistics.median(episodes)),
     }
+
+
+def reference_scenarios() -> dict[str, Scenario]:
+    """The core's reference cases: the study grid (6×6, 2 drones, grid obstacles) and 32×32 fields with
+    4 drones under ``wind`` and ``stochastic`` shadows (cumulus defaults, scaled to the field)."""
+    from farmcover.config import scenario_from_dict
+
+    def field(n: int, k: int, clouds: dict[str, Any], name: str) -> Scenario:
+        return scenario_from_dict(
+            {"name": name, "field": {"grid": {"rows": n, "cols": n}}, "fleet": {"count": k}, "clouds": clouds}
+        )
+
+    return {
+        "study_6x6_k2_grid": field(6, 2, {"model": "grid", "count": 3, "move_every": 2}, "study_6x6_k2_grid"),
+        "field_32x32_k4_wind": field(32, 4, {"model": "wind"}, "field_32x32_k4_wind"),
+        "field_32x32_k4_stochastic": field(32, 4, {"model": "stochastic"}, "field_32x32_k4_stochastic"),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print the throughput table: ``python -m farmcover.sim.bench [scenario.yaml ...] [--batch B] ...``."""
+    import argparse
+    import json
+
+    ap = argparse.ArgumentParser(prog="python -m farmcover.sim.bench", description=__doc__)
+    ap.add_argument("scenarios", nargs="*", help="scenario files (default: the reference cases)")
+    ap.add_argument("--batch", type=int, default=1024)
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    cases: dict[str, Any] = {p: p for p in args.scenarios} or dict(reference_scenarios())
+    rows = [bench_core(sc, args.batch, args.steps, repeats=args.repeats) for sc in cases.values()]
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return
+    print(
+        f"{'scenario':<28} {'B':>5} {'k':>2} {'grid':>7} {'clouds':<10} {'agent-steps/s':>14} {'episodes':>8}"
+    )
+    for r in rows:
+        grid = f"{r['grid'][0]}×{r['grid'][1]}"
+        print(
+            f"{r['scenario']:<28} {r['batch']:>5} {r['drones']:>2} {grid:>7} {r['clouds']:<10} "
+            f"{r['agent_steps_per_s']:>14,.0f} {r['episodes']:>8}"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -39,7 +39,8 @@ Reward terms are reported per drone in ``StepResult.terms`` under ``new_cell``, 
 facades, which know the guidance path); ``rewards`` is their sum.
 
 Randomness: environment ``b`` draws only from its own generator ``np.random.default_rng(seed)`` made at
-``reset(seeds=[..., seed, ...])``; a ``None`` seed continues the stream. The same seed and actions give the
+``reset(seeds=[..., seed, ...])``; a ``None`` seed continues the stream (an environment never seeded
+gets a generator from OS entropy). The same seed and actions give the
 same trajectory whatever the batch size and the other environments (see :mod:`farmcover.sim.rng`).
 """
 
