@@ -5,7 +5,9 @@ shadow forecast: a drone may wait anywhere (it may even stand in shadow), but it
 that is unshadowed at the step it arrives, and at the first step not a cell another drone holds (the
 core refuses such moves, :mod:`farmcover.sim.core`). So "go to X" becomes the quickest legal way there:
 straight, around a shadow, or waiting for it to pass, whichever arrives first. Beyond the forecast the
-shadow is assumed to stay as it was last forecast.
+shadow is assumed to stay as it was last forecast. Probabilistic forecasts (the ``grid`` and
+``stochastic`` models) count as shadow where the probability exceeds one half, and only their first
+``inexact_horizon`` steps are read.
 
 Path following (:class:`PathFollower`): a drone works through its planned walk, always heading to the first
 planned cell still uncovered (cells covered by anyone are skipped); a cell it cannot reach within
@@ -215,8 +217,9 @@ def _pick_goal(
 class Navigator:
     """Shadow-aware moves for one env at one step (the forecast is read once per :meth:`prepare`)."""
 
-    def __init__(self, horizon: int = 32, threshold: float = 0.5) -> None:
+    def __init__(self, horizon: int = 32, threshold: float = 0.5, inexact_horizon: int = 4) -> None:
         self.horizon = int(horizon)
+        self.inexact_horizon = int(inexact_horizon)
         self.threshold = float(threshold)
         self._shade: NDArray[np.bool_] | None = None
         self._t: NDArray[np.int64] | None = None
@@ -227,6 +230,9 @@ class Navigator:
             self._shade = np.zeros((sim.B, 0, sim.H, sim.W), dtype=bool)
         else:
             steps = max(1, min(self.horizon, int(sim.clouds_cfg.forecast_horizon)))
+            if not getattr(sim.clouds, "exact", True):
+                # a random walk's marginal rarely passes the threshold after a few steps: not worth reading
+                steps = min(steps, self.inexact_horizon)
             self._shade = np.ascontiguousarray(sim.shadow_forecast(steps) > self.threshold)
         self._t = np.array(sim.t, copy=True)
 

@@ -148,12 +148,13 @@ class LongestPathPlanner:
 
     name = "longest-path"
 
-    def __init__(self, max_depth: int = 36, budget: int = 4000, horizon: int = 32) -> None:
+    def __init__(self, max_depth: int = 36, budget: int = 2000, horizon: int = 32) -> None:
         self.max_depth = int(max_depth)
         self.budget = int(budget)
         self.nav = Navigator(horizon=horizon)
         self.plans: list[list[NDArray[np.int64]]] = []
         self.ptr: list[list[int]] = []
+        self.goal: NDArray[np.int64] = np.zeros((0, 0, 2), np.int64)
         #: number of plans made per env since its reset
         self.n_plans: NDArray[np.int64] = np.zeros(0, np.int64)
 
@@ -162,11 +163,13 @@ class LongestPathPlanner:
             self.plans = [[np.zeros((0, 2), np.int64)] * sim.k for _ in range(sim.B)]
             self.ptr = [[0] * sim.k for _ in range(sim.B)]
             self.n_plans = np.zeros(sim.B, np.int64)
+            self.goal = np.full((sim.B, sim.k, 2), -1, np.int64)
             env_ids = None
         for b in _envs(sim, env_ids):
             self.plans[b] = [np.zeros((0, 2), np.int64)] * sim.k
             self.ptr[b] = [0] * sim.k
             self.n_plans[b] = 0
+            self.goal[b] = -1
 
     def _claimed(self, b: int, i: int, shape: tuple[int, int]) -> NDArray[np.bool_]:
         out = np.zeros(shape, bool)
@@ -200,7 +203,9 @@ class LongestPathPlanner:
                 if ok:
                     nr, nc = int(plan[j + 1, 0]), int(plan[j + 1, 1])
                     ok = not busy1[nr, nc] and not (shade.shape[0] and shade[0, nr, nc])
-                if not ok:
+                g = self.goal[b, i]
+                heading_to_goal = g[0] >= 0 and not sim.covered[b][g[0], g[1]]
+                if not ok and not heading_to_goal:
                     if avail is None:
                         avail = sim.time_available(self.nav.horizon)
                     avoid = busy1 | self._claimed(b, i, free.shape)
@@ -215,11 +220,17 @@ class LongestPathPlanner:
                 self.plans[b][i], self.ptr[b][i] = plan, j
                 if len(plan) > j + 1:
                     act = int(action_towards(np.array(p), plan[j + 1]))
+                    self.goal[b, i] = -1
+                elif heading_to_goal:
+                    # no valid path gains a cell: on the way to the nearest uncovered cell, then re-plan
+                    act, _ = self.nav.step_to(free, b, p, (int(g[0]), int(g[1])), busy1)
                 else:
                     goal = free & ~sim.covered[b] & ~self._claimed(b, i, free.shape)
                     if not goal.any():
                         goal = free & ~sim.covered[b]
-                    act, _, _ = self.nav.nearest(free, sim.covered[b], b, p, goal, busy1)
+                    act, cell, _ = self.nav.nearest(free, sim.covered[b], b, p, goal, busy1)
+                    if cell is not None:
+                        self.goal[b, i] = np.array(cell)
                 out[b, i] = act
                 chosen.append(moved_to(p, act))
         return out
