@@ -87,6 +87,11 @@ def repair_polygonal(geom: Any, label: str) -> tuple[Any, list[str], float]:
         out = shapely.union_all(kept)
     if not shapely.is_valid(out) or out.geom_type not in ("Polygon", "MultiPolygon"):
         raise FieldImportError(f"{label}: geometry cannot be repaired ({shapely.is_valid_reason(out)})")
+    same = sum(
+        1 for part in shapely.get_parts(out) for hole in part.interiors if hole.is_ccw == part.exterior.is_ccw
+    )
+    if same:
+        notes.append(f"{same} hole(s) wound like their shell (re-oriented)")
     out = shapely.orient_polygons(out, exterior_cw=False)
 
     new_area = float(shapely.area(out))

@@ -30,7 +30,8 @@ def test_repair_gives_valid_polygonal_output(shell, hole) -> None:
         assert part.exterior.is_ccw  # exteriors counter-clockwise
         assert all(not r.is_ccw for r in part.interiors)  # holes clockwise
     if shapely.is_valid(geom):
-        assert out.area == pytest.approx(geom.area, rel=1e-9) and not notes
+        assert out.area == pytest.approx(geom.area, rel=1e-9)
+        assert all("re-oriented" in n for n in notes)  # a valid input is only re-oriented
 
 
 def _field(shell) -> object:

@@ -70,3 +70,11 @@ def test_unrepairable_names_the_feature(monkeypatch: pytest.MonkeyPatch) -> None
     monkeypatch.setattr(shapely, "is_valid", lambda g: False)
     with pytest.raises(FieldImportError, match=r"farm\.kml: feature 'North'"):
         repair_polygonal(shapely.box(0, 0, 1, 1), "farm.kml: feature 'North'")
+
+
+def test_hole_wound_like_shell_is_reported_and_reoriented() -> None:
+    shell = [(0, 0), (10, 0), (10, 10), (0, 10)]  # ccw
+    hole = [(2, 2), (4, 2), (4, 4), (2, 4)]  # ccw too
+    out, notes, change = repair_polygonal(shapely.Polygon(shell, [hole]), "h")
+    assert notes == ["1 hole(s) wound like their shell (re-oriented)"] and change == 0.0
+    assert out.exterior.is_ccw and not out.interiors[0].is_ccw and out.area == 96.0

@@ -74,6 +74,7 @@ def test_imports_with_reference_area(shared_data: Path, fid: str) -> None:
         assert zones == pytest.approx(by["border"].area_ha, rel=1e-3)
         z1 = by["zone1"].geometry_wgs84
         assert z1.exterior.is_ccw and not z1.interiors[0].is_ccw  # the hole wound like its shell, reoriented
+        assert "1 hole(s) wound like their shell (re-oriented)" in by["zone1"].repairs
         hole_ha = shapely.Polygon(z1.interiors[0]).area / z1.area * by["zone1"].area_ha
         assert total + 2 * hole_ha == pytest.approx(ref, rel=0.005)
     else:
