@@ -512,7 +512,7 @@ def plot_ccdf(path: Path, measured: ShadowStats, sims: dict[str, ShadowStats], t
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.4), dpi=90)
+    fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.8), dpi=80)
     for ax, attr, label in zip(axes, ("durations_s", "gaps_s"), ("shadow duration", "gap"), strict=True):
         x, y = _ccdf(getattr(measured, attr))
         ax.step(x, y, where="post", color="black", lw=1.8, label="measured")
@@ -524,9 +524,10 @@ def plot_ccdf(path: Path, measured: ShadowStats, sims: dict[str, ShadowStats], t
         ax.set_xlabel(f"{label} (s)")
         ax.set_ylabel("P(X ≥ x)")
         ax.grid(True, which="both", alpha=0.25)
-    axes[0].legend(fontsize=7)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=7, frameon=False)
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.13, 1.0, 1.0))
     _save(fig, path)
     plt.close(fig)
 
@@ -540,7 +541,7 @@ def plot_index(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.0), dpi=90, gridspec_kw={"width_ratios": [1, 1.6]})
+    fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.0), dpi=80, gridspec_kw={"width_ratios": [1, 1.6]})
     k = csi.k[np.isfinite(csi.k)]
     axes[0].hist(k, bins=np.arange(0.0, 1.3, 0.02), color="0.5")
     axes[1].plot(np.arange(csi.k.shape[0]), csi.k[:, sensor], lw=0.6, color="0.2")
