@@ -20,3 +20,6 @@ training:
   timesteps: 2000000
   quick_timesteps: 200000
   n_envs: 16
+  ppo: {n_steps: 128, batch_size: 1024, n_epochs: 4, learning_rate: 0.0005, gamma: 0.99, ent_coef: 0.01}
+  checkpoint_every: 50000
+  eval_every: 50000

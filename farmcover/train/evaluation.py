@@ -8,6 +8,7 @@ summary.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -34,7 +35,8 @@ class QuickEval:
     ratio_to_lower_bound_mean: float
 
     def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The fields, NaN written as None (JSON has no NaN)."""
+        return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(self).items()}
 
 
 def quick_evaluate(

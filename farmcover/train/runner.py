@@ -40,7 +40,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from farmcover.config import Scenario
 from farmcover.errors import FarmcoverError, ScenarioError
 from farmcover.train.callbacks import MetricsLog, RunCallback
-from farmcover.train.checkpoints import list_checkpoints, load_newest, save_model_atomic
+from farmcover.train.checkpoints import list_checkpoints, load_newest, save_checkpoint, save_model_atomic
 from farmcover.train.curriculum import Stage, stages_of
 from farmcover.train.evaluation import TRAIN_EVAL_SEED, quick_evaluate
 from farmcover.train.model import build_ppo, ppo_kwargs
@@ -294,7 +294,8 @@ def train(
                 learn_s += time.perf_counter() - t_learn
             steps = int(model.num_timesteps)
             if cb.stop_requested:
-                path = cb.save(steps)
+                path = save_checkpoint(model, ckpt_dir, steps, tr.keep_checkpoints)
+                record_state(steps)
                 signum = getattr(cb, "signum", signal.SIGINT)
                 raise TrainingInterrupted(
                     f"interrupted by {signal.Signals(signum).name} at {steps} steps; checkpoint {path} "
@@ -324,7 +325,8 @@ def train(
             )
             say(f"stage {stages[stage_idx].name} from {steps} steps")
         steps = int(model.num_timesteps)
-        cb.save(steps)
+        save_checkpoint(model, ckpt_dir, steps, tr.keep_checkpoints)
+        record_state(steps)
     finally:
         _restore_signal_handlers(old_handlers)
         metrics.close()

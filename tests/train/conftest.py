@@ -40,7 +40,7 @@ def _one_thread() -> None:
     torch.set_num_threads(1)
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def tiny_yaml() -> str:
     return TINY_YAML
 

@@ -1,0 +1,132 @@
+"""Ship a trained policy: ``policies/<scenario stem>/model.zip`` and its ``MODEL_CARD.md``.
+
+The card records the scenario and its digest, the seed, the steps and wall time of training, the machine,
+and an evaluation table of the policy beside every planner on the same seeds (``evaluation.seed`` onward).
+
+    python -m farmcover.train.card scenarios/two_drones.yaml runs/two_drones --episodes 1000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+from farmcover.config import Scenario, load_scenario
+
+COLUMNS = [
+    ("completion_rate", "completion"),
+    ("steps_mean", "steps mean"),
+    ("steps_min", "min"),
+    ("steps_max", "max"),
+    ("steps_std", "std"),
+    ("ratio_to_lower_bound_mean", "steps / lower bound"),
+    ("coverage_mean", "coverage"),
+    ("revisits_mean", "revisits"),
+    ("collisions_mean", "collisions"),
+    ("shadow_hits_mean", "shadow hits"),
+]
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, float):
+        return f"{value:.3f}"
+    return str(value)
+
+
+def evaluation_table(scenario: Scenario, policy: Any, episodes: int, seed: int) -> list[tuple[str, dict]]:
+    """``(name, summary)`` of the policy and of every planner over ``episodes`` episodes from ``seed``."""
+    from farmcover.evaluate import rollout, summarize
+    from farmcover.planners import PLANNER_NAMES, get_planner
+
+    rows = [("PPO (this policy)", summarize(rollout(scenario, policy, episodes=episodes, seed=seed)))]
+    for name in PLANNER_NAMES:
+        rows.append((name, summarize(rollout(scenario, get_planner(name), episodes=episodes, seed=seed))))
+    return rows
+
+
+def write_card(scenario_path: Path, run_dir: Path, out_root: Path, episodes: int) -> Path:
+    """Copy ``run_dir/model.zip`` to ``out_root/<stem>/`` and write its ``MODEL_CARD.md``."""
+    from farmcover.train.load import LearnedPolicy
+    from farmcover.train.runner import write_atomic
+
+    sc = load_scenario(scenario_path)
+    info = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
+    state = json.loads((run_dir / "state.json").read_text(encoding="utf-8"))
+    if info.get("scenario_digest") != sc.digest():
+        raise SystemExit(f"{run_dir} was trained on another version of {scenario_path}")
+    dest = out_root / scenario_path.stem
+    dest.mkdir(parents=True, exist_ok=True)
+    tmp = dest / ".model.zip.tmp"
+    shutil.copyfile(run_dir / "model.zip", tmp)
+    os.replace(tmp, dest / "model.zip")
+    policy = LearnedPolicy.from_file(sc, dest / "model.zip", deterministic=sc.evaluation.deterministic)
+    seed = sc.evaluation.seed
+    rows = evaluation_table(sc, policy, episodes, seed)
+    lines = [
+        f"# Model card: {sc.display_name}",
+        "",
+        f"PPO policy shared by all {sc.fleet.count} drone(s) of `scenarios/{scenario_path.name}`, "
+        "trained with "
+        "`farmcover train` (see docs/training.md). Load it with "
+        f"`farmcover evaluate scenarios/{scenario_path.name} --policy {dest.as_posix()}/model.zip` "
+        "(weights-only; no pickle is read).",
+        "",
+        "| | |",
+        "| --- | --- |",
+        f"| scenario | `scenarios/{scenario_path.name}` |",
+        f"| scenario digest (SHA-256) | `{sc.digest()}` |",
+        f"| observation | `{sc.observation.preset}` |",
+        f"| clouds | `{sc.clouds.model}` |",
+        f"| seed | {info['seed']} |",
+        f"| timesteps (agent-steps) | {state['timesteps']:,} |",
+        f"| training wall time | {state['wall_s']:.0f} s on {info['platform']['cpus']} CPU cores, "
+        f"{info.get('torch_threads', 1)} torch thread |",
+        f"| n_envs × drones | {info['n_envs']} × {info['drones']} |",
+        f"| PPO settings | `{json.dumps(info['ppo'], sort_keys=True)}` |",
+        f"| network | MLP {list(sc.training.net_arch)} {sc.training.activation}"
+        + (" after the small CNN" if sc.observation.preset == "egocentric" else "")
+        + " |",
+        f"| versions | {', '.join(f'{k} {v}' for k, v in info['versions'].items())} |",
+        "",
+        f"## Evaluation: {episodes} episodes, seeds {seed}..{seed + episodes - 1}, deterministic actions",
+        "",
+        "Steps statistics are over completed episodes; the lower bound is ceil((free − k)/k) steps.",
+        "",
+        "| policy | " + " | ".join(label for _, label in COLUMNS) + " |",
+        "| --- | " + " | ".join("---:" for _ in COLUMNS) + " |",
+    ]
+    for name, summary in rows:
+        lines.append(f"| {name} | " + " | ".join(_cell(summary.get(key)) for key, _ in COLUMNS) + " |")
+    lines += [
+        "",
+        f"Lower bound: {rows[0][1]['lower_bound_mean']:.0f} steps. Evaluated on {platform.machine()} with "
+        f"{os.cpu_count()} cores. Reproduce: `python -m farmcover.train.card scenarios/{scenario_path.name} "
+        f"RUN_DIR --episodes {episodes}`.",
+        "",
+    ]
+    write_atomic(dest / "MODEL_CARD.md", "\n".join(lines))
+    return dest
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("scenario", type=Path)
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--out", type=Path, default=Path("policies"))
+    parser.add_argument("--episodes", type=int, default=1000)
+    args = parser.parse_args(argv)
+    dest = write_card(args.scenario, args.run_dir, args.out, args.episodes)
+    print(dest / "MODEL_CARD.md")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
