@@ -217,3 +217,14 @@ def test_cloud_motion_recovers_a_known_vector() -> None:
     assert got.speed_mps == pytest.approx(15.0, rel=0.03)
     assert got.from_deg == pytest.approx(250.0, abs=2.0)
     assert got.pairs > 100
+
+
+def test_cli_missing_data_is_one_line_error(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from farmcover.cli.app import main
+
+    monkeypatch.setenv("FARMCOVER_SHARED_DATA", str(tmp_path))
+    assert main(["benchmark", "shadows", "--no-tune", "--seeds", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and "hope_melpitz_1s.h5" in err and "\n" not in err
