@@ -186,11 +186,7 @@ class WindClouds(CloudModel):
                 np.full(self.B, -1, dtype=np.int64),
             )
         ta, tick, epoch = self._ta_cache[h]
-        same = epoch == self.epoch
-        mode = np.where(same & (tick == self.tick), 0, np.where(same & (tick == self.tick - 1), 1, 2))
-        _wind_ta(mode.astype(np.int64), self.params, *self._state(), self.shadow, h, ta)  # type: ignore[call-arg]
-        tick[:] = self.tick
-        epoch[:] = self.epoch
+        _wind_ta_cached(self.tick, self.epoch, tick, epoch, self.params, *self._state(), self.shadow, h, ta)  # type: ignore[call-arg]
         return ta.copy()
 
     # ------------------------------------------------------------------ metres in and out
@@ -618,3 +614,19 @@ def _wind_ta(mode, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, shado
         elif mode[b] != 0:
             ta[b] = horizon
             _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, horizon, ta)
+
+
+@numba.njit(cache=True)
+def _wind_ta_cached(tick, epoch, seen_tick, seen_epoch, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st,
+                    alive, shadow, horizon, ta):  # fmt: skip
+    """Bring the kept map ``ta`` (last computed at ``seen_tick``/``seen_epoch``) up to date, env by env."""
+    for b in range(ta.shape[0]):
+        if seen_epoch[b] == epoch[b] and seen_tick[b] == tick[b]:
+            continue
+        if seen_epoch[b] == epoch[b] and seen_tick[b] == tick[b] - 1 and horizon > 1:
+            _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow, horizon, ta)
+        else:
+            ta[b] = horizon
+            _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, horizon, ta)
+        seen_tick[b] = tick[b]
+        seen_epoch[b] = epoch[b]
