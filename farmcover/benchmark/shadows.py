@@ -558,12 +558,19 @@ def plot_index(
     plt.close(fig)
 
 
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def _save(fig: Any, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=".png")
     os.close(fd)
     try:
         fig.savefig(tmp, format="png")
+        os.chmod(tmp, _umask_mode())  # mkstemp makes 0600 files
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -577,6 +584,7 @@ def _write_json(path: Path, data: Any) -> None:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             json.dump(data, f, indent=2, allow_nan=True)
             f.write("\n")
+        os.chmod(tmp, _umask_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -872,9 +880,10 @@ def _table(result: dict[str, Any]) -> str:
         f"{result['data']['sensors']} sensors; clear-sky scale {result['clear_sky']['scale']}, "
         f"k < {result['threshold']}; cloud motion {result['cloud_motion']['speed_mps']} m/s "
         f"from {result['cloud_motion']['from_deg']}°",
-        f"{'':28s} {'shaded':>7s} {'n runs':>7s} {'median s':>9s} {'p90 s':>7s} "
+        f"{'':28s} {'shaded':>7s} {'per h':>6s} {'n runs':>7s} {'median s':>9s} {'p90 s':>7s} "
         f"{'KS dur':>7s} {'KS gap':>7s}",
-        f"{'measured':28s} {m['fraction_shaded']:7.3f} {m['durations_s']['n']:7d} "
+        f"{'measured':28s} {m['fraction_shaded']:7.3f} {m['shadows_per_point_hour']:6.1f} "
+        f"{m['durations_s']['n']:7d} "
         f"{m['durations_s'].get('median', float('nan')):9.1f} "
         f"{m['durations_s'].get('p90', float('nan')):7.1f}",
     ]
@@ -885,7 +894,16 @@ def _table(result: dict[str, Any]) -> str:
         s = r["simulated"]["durations_s"]
         label = f"wind {key} r={r['radius_m'][0]:g}-{r['radius_m'][1]:g}"
         lines.append(
-            f"{label:28s} {r['fraction_simulated']:7.3f} {s['n']:7d} {s.get('median', float('nan')):9.1f} "
+            f"{label:28s} {r['fraction_simulated']:7.3f} {r['simulated']['shadows_per_point_hour']:6.1f} "
+            f"{s['n']:7d} {s.get('median', float('nan')):9.1f} "
+            f"{s.get('p90', float('nan')):7.1f} {r['ks_durations']:7.3f} {r['ks_gaps']:7.3f}"
+        )
+    for r in result.get("mixtures", []):
+        s = r["simulated"]["durations_s"]
+        label = f"two populations, {r['share_large']:g} large"
+        lines.append(
+            f"{label:28s} {r['fraction_simulated']:7.3f} {r['simulated']['shadows_per_point_hour']:6.1f} "
+            f"{s['n']:7d} {s.get('median', float('nan')):9.1f} "
             f"{s.get('p90', float('nan')):7.1f} {r['ks_durations']:7.3f} {r['ks_gaps']:7.3f}"
         )
     lines.append(f"wall {result['wall_s']} s")
