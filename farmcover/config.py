@@ -199,7 +199,8 @@ class CloudsSection(StrictModel):
     drift_mps: Annotated[float, Field(ge=0)] = 1.0
     #: ``stochastic``: correlation time of the drift in seconds
     drift_tau_s: Annotated[float, Field(gt=0)] = 30.0
-    #: steps of shadow forecast made available to observations and planners
+    #: steps of shadow forecast made available to observations and planners; ``wind`` clouds are spawned
+    #: this many steps of travel upwind of the field, so their forecast is exact up to this horizon
     forecast_horizon: Annotated[int, Field(ge=1, le=10_000)] = 64
 
     @model_validator(mode="after")

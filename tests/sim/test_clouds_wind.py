@@ -177,3 +177,13 @@ def test_stochastic_forecast_is_calibrated_against_monte_carlo() -> None:
     assert abs((seen - fc).mean()) < 0.01  # no bias: the blurred shadow keeps the ellipses' area
     # the 0/1 shadow at the expected centres does far worse ten steps ahead
     assert err[-1].mean() < 0.5 * np.abs(seen[-1] - (fc[-1] > 0.5)).mean()
+
+
+def test_stochastic_time_available_is_the_expected_first_shadow() -> None:
+    sim = make(12, 12, batch=2, model="stochastic", wind_speed_mps=6, shadow_fraction=0.4, radius_m=(15, 40))
+    sim.reset(seeds=[3, 4])
+    ta = sim.time_available(6)
+    p = np.concatenate([sim.shadow[:, None].astype(np.float64), sim.shadow_forecast(5)], axis=1)
+    expected = np.floor(np.cumprod(1.0 - p, axis=1).sum(axis=1) + 1e-9).clip(max=6)
+    assert (ta == expected).all()
+    assert (ta[sim.shadow] == 0).all() and ta.max() == 6
