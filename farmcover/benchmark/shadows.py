@@ -405,20 +405,22 @@ def melpitz_scenario(
     speed_mps: float = CLOUD_SPEED_MPS,
     wind_from_deg: float = 270.0,
     steps: int = 3600,
+    margin_cells: int = MARGIN_CELLS,
 ) -> tuple[Any, IntArray, IntArray]:
     """A scenario the size of the sensor array, one step = one second, and the cells under the sensors.
 
     The cell size is ``speed_mps · 1 s`` and the drone speed equals it, so shadows move one cell per
     step at the wind speed. Clouds settings left as None keep the scenario defaults. Returns
-    ``(scenario, rows, cols)``.
+    ``(scenario, rows, cols)``. ``margin_cells`` widens the field around the array (a larger field lets
+    the model keep radii it would otherwise scale down to half the field's side).
     """
     from farmcover.config import CloudsSection, scenario_from_dict
 
     cell = float(speed_mps)
-    x0 = float(series.east_m.min()) - MARGIN_CELLS * cell
-    y0 = float(series.north_m.max()) + MARGIN_CELLS * cell
-    cols_n = int(np.ceil((series.east_m.max() - x0) / cell)) + MARGIN_CELLS + 1
-    rows_n = int(np.ceil((y0 - series.north_m.min()) / cell)) + MARGIN_CELLS + 1
+    x0 = float(series.east_m.min()) - margin_cells * cell
+    y0 = float(series.north_m.max()) + margin_cells * cell
+    cols_n = int(np.ceil((series.east_m.max() - x0) / cell)) + margin_cells + 1
+    rows_n = int(np.ceil((y0 - series.north_m.min()) / cell)) + margin_cells + 1
     # FieldGrid convention: cell [r, c] spans x0 + c·s … and y0 − (r+1)·s … y0 − r·s (row 0 north)
     cols = np.floor((series.east_m - x0) / cell).astype(np.int64)
     rows = np.floor((y0 - series.north_m) / cell).astype(np.int64)
