@@ -186,6 +186,11 @@ class CloudsSection(StrictModel):
     move_every: Annotated[int, Field(ge=1)] = 2
     #: ``wind``/``stochastic``: wind speed at cloud height
     wind_speed_mps: Annotated[float, Field(ge=0, le=100)] = 10.0
+    #: ``wind``/``stochastic``: when given, each episode draws its wind speed uniformly from ``[min, max]``
+    #: (cumulus clouds drift at about 5–20 m/s) instead of using ``wind_speed_mps``
+    wind_speed_range_mps: (
+        tuple[Annotated[float, Field(ge=0, le=100)], Annotated[float, Field(ge=0, le=100)]] | None
+    ) = None
     #: direction the wind blows FROM, degrees clockwise from north (270 = westerly)
     wind_from_deg: float = 270.0
     #: target fraction of the field in shadow
@@ -209,6 +214,9 @@ class CloudsSection(StrictModel):
             raise ValueError(f"radius_m {list(self.radius_m)} must be [min, max]")
         if self.aspect[0] > self.aspect[1]:
             raise ValueError(f"aspect {list(self.aspect)} must be [min, max]")
+        speeds = self.wind_speed_range_mps
+        if speeds is not None and speeds[0] > speeds[1]:
+            raise ValueError(f"wind_speed_range_mps {list(speeds)} must be [min, max]")
         return self
 
 

@@ -5,7 +5,9 @@ frame*: ``x`` = column coordinate (east), ``y`` = row coordinate (south), one un
 ``[r, c]`` has its centre at ``(c + 0.5, r + 0.5)``. One step lasts ``cell_size_m / speed_mps`` seconds
 (the time a drone needs to cross one cell), so a wind of ``w`` m/s moves a cloud by ``w / speed_mps`` cells
 per step. ``wind_from_deg`` is meteorological: the direction the wind blows *from*, clockwise from north
-(270 = a westerly, clouds move east).
+(270 = a westerly, clouds move east). With ``wind_speed_range_mps`` each episode draws its own speed
+uniformly from the range at reset (one uniform of the environment's stream, before the clouds); the spawn
+rectangle below is sized for the fastest speed, so forecasts stay exact.
 
 Shadows. A cloud's shadow is an ellipse (centre, semi-major axis ``a``, semi-minor axis ``b``, heading of
 the major axis). A cell is shadowed when its centre lies inside (or on) any ellipse. Each ellipse is only
@@ -59,7 +61,7 @@ from farmcover.sim.rng import BatchRng, next_normal_pair, next_uniform, poisson_
 
 # parameter vector layout (one float64 array passed to every kernel)
 _VX, _VY, _UX, _UY, _SLO, _SHI, _QLO, _QHI, _R, _RMIN, _RMAX, _AMIN, _AMAX = range(13)
-_MUPOP, _MUSPAWN, _SPEED, _RHO, _SIGE, _SIG, _STOCH = range(13, 20)
+_MUPOP, _MUSPAWN, _SPEED, _RHO, _SIGE, _SIG, _STOCH, _LAMW, _VMIN, _VMAX, _RANDV = range(13, 24)
 
 
 class WindClouds(CloudModel):
@@ -70,7 +72,9 @@ class WindClouds(CloudModel):
             the centre now is ``(x0 + age·vx + ox, y0 + age·vy + oy)``. ``float64[B, C]``.
         a, b: semi-axes in cells; ``ct``, ``st``: cosine and sine of the major axis angle in the cell frame.
         dvx, dvy: drift velocity in cells/step (``stochastic``). ``alive``: ``bool[B, C]``.
-        velocity: wind in cells/step ``(vx, vy)``; ``step_s``: seconds per step.
+        velocity: wind of ``wind_speed_mps`` in cells/step ``(vx, vy)``; ``vel``: ``float64[B, 3]`` each
+            environment's wind ``(vx, vy, speed)`` in cells/step (drawn per episode with
+            ``wind_speed_range_mps``); ``step_s``: seconds per step.
     """
 
     def __init__(
@@ -87,9 +91,14 @@ class WindClouds(CloudModel):
         s_m = grid.cell_size_m
         self.step_s = s_m / speed_mps
         to = math.radians(cfg.wind_from_deg + 180.0)
-        vx = cfg.wind_speed_mps * math.sin(to) / speed_mps
-        vy = -cfg.wind_speed_mps * math.cos(to) / speed_mps
+        ux, uy = math.sin(to), -math.cos(to)  # downwind unit vector in the cell frame (y = south)
+        vx = cfg.wind_speed_mps * ux / speed_mps
+        vy = cfg.wind_speed_mps * uy / speed_mps
         self.velocity = (vx, vy)
+        if cfg.wind_speed_range_mps is not None:
+            vmin, vmax = (v / speed_mps for v in cfg.wind_speed_range_mps)
+        else:
+            vmin = vmax = cfg.wind_speed_mps / speed_mps
         rmin, rmax = cfg.radius_m[0] / s_m, cfg.radius_m[1] / s_m
         half = max(self.H, self.W) / 2.0
         self.radius_scale = min(1.0, half / rmax)
@@ -99,11 +108,10 @@ class WindClouds(CloudModel):
         mean_area = math.pi * ea2 * 0.5 * (amin + amax)
         lam = -math.log(1.0 - cfg.shadow_fraction) / mean_area
         speed = math.hypot(vx, vy)
-        ux, uy = (vx / speed, vy / speed) if speed > 0 else (1.0, 0.0)
         corners = np.array([[0, 0], [self.W, 0], [0, self.H], [self.W, self.H]], dtype=np.float64)
         s_c = corners[:, 0] * ux + corners[:, 1] * uy
         q_c = corners[:, 0] * -uy + corners[:, 1] * ux
-        s_lo = s_c.min() - rmax - (cfg.forecast_horizon + 1) * speed
+        s_lo = s_c.min() - rmax - (cfg.forecast_horizon + 1) * vmax
         s_hi = s_c.max() + rmax
         q_lo, q_hi = q_c.min() - rmax, q_c.max() + rmax
         mu_pop = lam * (s_hi - s_lo) * (q_hi - q_lo)
@@ -114,6 +122,7 @@ class WindClouds(CloudModel):
             [
                 vx, vy, ux, uy, s_lo, s_hi, q_lo, q_hi, rmax, rmin, rmax, amin, amax,
                 mu_pop, mu_spawn, speed, rho, sig * math.sqrt(1.0 - rho * rho), sig, float(self.stochastic),
+                lam * (q_hi - q_lo), vmin, vmax, float(cfg.wind_speed_range_mps is not None),
             ],
             dtype=np.float64,
         )  # fmt: skip
@@ -122,7 +131,7 @@ class WindClouds(CloudModel):
         self.capacity = C
         per_spawn = 7 if self.stochastic else 5
         self.rng_step = 1 + per_spawn * C + (2 * C if self.stochastic else 0)
-        self.rng_reset = 1 + per_spawn * C
+        self.rng_reset = 2 + per_spawn * C
         shape = (batch_size, C)
         self.x0 = np.zeros(shape)
         self.y0 = np.zeros(shape)
@@ -136,6 +145,7 @@ class WindClouds(CloudModel):
         self.ct = np.ones(shape)
         self.st = np.zeros(shape)
         self.alive = np.zeros(shape, dtype=bool)
+        self.vel = np.tile(np.array([vx, vy, speed], dtype=np.float64), (batch_size, 1))
         # cloud steps since reset, and a counter of resets, to keep time_available up to date cheaply
         self.tick = np.zeros(batch_size, dtype=np.int64)
         self.epoch = np.zeros(batch_size, dtype=np.int64)
@@ -143,7 +153,7 @@ class WindClouds(CloudModel):
 
     def _state(self) -> tuple[Any, ...]:
         return (self.x0, self.y0, self.age, self.ox, self.oy, self.dvx, self.dvy,
-                self.a, self.b, self.ct, self.st, self.alive)  # fmt: skip
+                self.a, self.b, self.ct, self.st, self.alive, self.vel)  # fmt: skip
 
     # ------------------------------------------------------------------ dynamics
     def reset(self, ids: NDArray[np.int64], rng: BatchRng, starts: NDArray[np.int64]) -> None:
@@ -226,7 +236,7 @@ class WindClouds(CloudModel):
         heading_deg`` (major axis, clockwise from north, in [0, 180))."""
         m = self.alive[b]
         s = self.grid.cell_size_m
-        vx, vy = self.velocity
+        vx, vy = self.vel[b, 0], self.vel[b, 1]
         cx = self.x0[b, m] + self.age[b, m] * vx + self.ox[b, m]
         cy = self.y0[b, m] + self.age[b, m] * vy + self.oy[b, m]
         return {
@@ -270,7 +280,7 @@ def _paint_ellipse(mask, px, py, a, bb, ct, st):
 
 
 @numba.njit(cache=True)
-def _wind_paint(ids, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, shadow):
+def _wind_paint(ids, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, shadow):
     """Shadow of ``ids`` for clouds set by hand (velocity-free: uses the stored centres)."""
     for n in range(ids.shape[0]):
         b = ids[n]
@@ -317,10 +327,10 @@ def _spawn(b, s, q, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, buf,
 
 
 @numba.njit(cache=True)
-def _paint_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow):
+def _paint_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, shadow):
     shadow[b] = False
-    vx = p[_VX]
-    vy = p[_VY]
+    vx = vel[b, 0]
+    vy = vel[b, 1]
     for c in range(x0.shape[1]):
         if alive[b, c]:
             px = x0[b, c] + age[b, c] * vx + ox[b, c]
@@ -329,24 +339,27 @@ def _paint_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow):
 
 
 @numba.njit(cache=True)
-def _wind_reset(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, buf, pos, shadow):
+def _wind_reset(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, buf, pos, shadow):
     C = x0.shape[1]
     for n in range(ids.shape[0]):
         b = ids[n]
         alive[b] = False
+        if p[_RANDV] > 0.0:
+            sp = p[_VMIN] + next_uniform(buf, pos, b) * (p[_VMAX] - p[_VMIN])
+            vel[b, 0] = sp * p[_UX]
+            vel[b, 1] = sp * p[_UY]
+            vel[b, 2] = sp
         count = poisson_from_uniform(next_uniform(buf, pos, b), p[_MUPOP], C)
         for _ in range(count):
             s = p[_SLO] + next_uniform(buf, pos, b) * (p[_SHI] - p[_SLO])
             q = p[_QLO] + next_uniform(buf, pos, b) * (p[_QHI] - p[_QLO])
             _spawn(b, s, q, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, buf, pos)
-        _paint_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow)
+        _paint_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, shadow)
 
 
 @numba.njit(cache=True)
-def _wind_advance(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, buf, pos, shadow):
+def _wind_advance(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, buf, pos, shadow):
     C = x0.shape[1]
-    vx = p[_VX]
-    vy = p[_VY]
     ux = p[_UX]
     uy = p[_UY]
     R = p[_R]
@@ -355,6 +368,8 @@ def _wind_advance(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, b
     sige = p[_SIGE]
     for n in range(ids.shape[0]):
         b = ids[n]
+        vx = vel[b, 0]
+        vy = vel[b, 1]
         for c in range(C):
             if not alive[b, c]:
                 continue
@@ -371,21 +386,21 @@ def _wind_advance(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, b
             q = py * ux - px * uy
             if s > p[_SHI] or s < p[_SLO] - R or q < p[_QLO] - R or q > p[_QHI] + R:
                 alive[b, c] = False
-        count = poisson_from_uniform(next_uniform(buf, pos, b), p[_MUSPAWN], C)
+        count = poisson_from_uniform(next_uniform(buf, pos, b), p[_LAMW] * vel[b, 2], C)
         for _ in range(count):
-            s = p[_SLO] + next_uniform(buf, pos, b) * p[_SPEED]
+            s = p[_SLO] + next_uniform(buf, pos, b) * vel[b, 2]
             q = p[_QLO] + next_uniform(buf, pos, b) * (p[_QHI] - p[_QLO])
             _spawn(b, s, q, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, buf, pos)
-        _paint_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow)
+        _paint_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, shadow)
 
 
 @numba.njit(cache=True)
-def _wind_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, out):
+def _wind_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, out):
     """0/1 shadow of the clouds moved on by the wind, at steps 1 … steps."""
     B, steps = out.shape[0], out.shape[1]
-    vx = p[_VX]
-    vy = p[_VY]
     for b in range(B):
+        vx = vel[b, 0]
+        vy = vel[b, 1]
         for c in range(x0.shape[1]):
             if not alive[b, c]:
                 continue
@@ -396,7 +411,7 @@ def _wind_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, out):
 
 
 @numba.njit(cache=True)
-def _stochastic_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, out):
+def _stochastic_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, out):
     """Shadow probability: each ellipse at its expected centre, blurred by the spread of its centre.
 
     After ``s`` steps a centre is Gaussian around the mean path with standard deviation
@@ -405,8 +420,6 @@ def _stochastic_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive,
     ``Φ(d / σ_s)``; clouds are combined as independent: ``1 − Π (1 − P_k)``.
     """
     B, steps, H, W = out.shape
-    vx = p[_VX]
-    vy = p[_VY]
     rho = p[_RHO]
     sige = p[_SIGE]
     sig = np.zeros(steps + 1)
@@ -422,6 +435,8 @@ def _stochastic_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive,
             sig[s] = sige * math.sqrt(acc)
             gain[s] = float(s)
     for b in range(B):
+        vx = vel[b, 0]
+        vy = vel[b, 1]
         for k in range(x0.shape[1]):
             if not alive[b, k]:
                 continue
@@ -463,7 +478,7 @@ def _stochastic_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive,
 
 
 @numba.njit(cache=True)
-def _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, horizon, out):
+def _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, horizon, out):
     """First step s in [0, horizon) at which each cell centre of env ``b`` is inside a moving ellipse.
 
     Solves |M(p − c − s v)|² ≤ 1 for the interval of s on the cells of each cloud's swept bounding box,
@@ -471,8 +486,8 @@ def _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, horizon, out):
     stepping exactly. ``out[b]`` must hold ``horizon`` (or smaller earlier results) on entry.
     """
     H, W = out.shape[1], out.shape[2]
-    vx = p[_VX]
-    vy = p[_VY]
+    vx = vel[b, 0]
+    vy = vel[b, 1]
     last = horizon - 1
     for k in range(x0.shape[1]):
         if not alive[b, k]:
@@ -534,11 +549,11 @@ def _hit_time(xc, yc, b, k, lo, best, vx, vy, x0, y0, age, ox, oy, A, Bb, cth, s
 
 
 @numba.njit(cache=True)
-def _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow, horizon, ta):
+def _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, shadow, horizon, ta):
     """Bring env ``b``'s exact time-available map forward by one cloud step (see ``time_available``)."""
     H, W = ta.shape[1], ta.shape[2]
-    vx = p[_VX]
-    vy = p[_VY]
+    vx = vel[b, 0]
+    vy = vel[b, 1]
     last = horizon - 1
     redo = False
     for r in range(H):
@@ -606,27 +621,27 @@ def _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow, horizo
 
 
 @numba.njit(cache=True)
-def _wind_ta(mode, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, shadow, horizon, ta):
+def _wind_ta(mode, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, shadow, horizon, ta):
     """Time available of every env: ``mode[b]`` 0 keeps, 1 steps forward by one, 2 solves afresh."""
     for b in range(ta.shape[0]):
         if mode[b] == 1 and horizon > 1:
-            _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow, horizon, ta)
+            _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, shadow, horizon, ta)
         elif mode[b] != 0:
             ta[b] = horizon
-            _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, horizon, ta)
+            _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, horizon, ta)
 
 
 @numba.njit(cache=True)
 def _wind_ta_cached(tick, epoch, seen_tick, seen_epoch, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st,
-                    alive, shadow, horizon, ta):  # fmt: skip
+                    alive, vel, shadow, horizon, ta):  # fmt: skip
     """Bring the kept map ``ta`` (last computed at ``seen_tick``/``seen_epoch``) up to date, env by env."""
     for b in range(ta.shape[0]):
         if seen_epoch[b] == epoch[b] and seen_tick[b] == tick[b]:
             continue
         if seen_epoch[b] == epoch[b] and seen_tick[b] == tick[b] - 1 and horizon > 1:
-            _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, shadow, horizon, ta)
+            _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, shadow, horizon, ta)
         else:
             ta[b] = horizon
-            _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, horizon, ta)
+            _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, horizon, ta)
         seen_tick[b] = tick[b]
         seen_epoch[b] = epoch[b]

@@ -187,3 +187,39 @@ def test_stochastic_time_available_is_the_expected_first_shadow() -> None:
     expected = np.floor(np.cumprod(1.0 - p, axis=1).sum(axis=1) + 1e-9).clip(max=6)
     assert (ta == expected).all()
     assert (ta[sim.shadow] == 0).all() and ta.max() == 6
+
+
+def test_wind_speed_range_draws_one_speed_per_episode_and_forecasts_stay_exact() -> None:
+    sim = make(
+        12, 12, batch=8, wind_speed_range_mps=(5, 20), wind_from_deg=90, shadow_fraction=0.35,
+        radius_m=(15, 40), forecast_horizon=12,
+    )  # fmt: skip
+    sim.reset(seeds=list(range(8)))
+    wind = sim.clouds
+    assert isinstance(wind, WindClouds)
+    speeds = wind.vel[:, 2].copy()
+    assert ((speeds >= 0.5) & (speeds <= 2.0)).all() and len(set(speeds.tolist())) == 8  # cells/step
+    assert np.allclose(wind.vel[:, 0], -speeds) and np.allclose(wind.vel[:, 1], 0.0)  # easterly: moving west
+    fc = sim.shadow_forecast(12)
+    ta = sim.time_available(12)
+    stacked = np.concatenate([sim.shadow[:, None], fc[:, :11].astype(bool)], axis=1)
+    assert (ta == np.where(stacked.any(axis=1), stacked.argmax(axis=1), 12)).all()
+    for s in range(12):
+        sim.step(np.full((8, 1), STAY))
+        assert (sim.shadow == fc[:, s].astype(bool)).all()
+        ta_now = sim.time_available(12)
+        wind._ta_cache.clear()
+        assert (ta_now == sim.time_available(12)).all()
+    sim.reset(env_ids=[0])  # a new episode, a new speed from the same stream
+    assert wind.vel[0, 2] != speeds[0]
+    assert "wind_speed_range_mps [9.0, 5.0] must be [min, max]" in _error(wind_speed_range_mps=(9, 5))
+
+
+def _error(**clouds: Any) -> str:
+    from farmcover.errors import ScenarioError
+
+    try:
+        make(4, 4, **clouds)
+    except ScenarioError as exc:
+        return str(exc)
+    return ""
