@@ -11,19 +11,22 @@ Method (see docs/shadows.md):
    Coordinates", about 0.01°); clear-sky GHI from the Haurwitz (1945) model
    ``GHI_clear = 1098 · cos z · exp(−0.059 / cos z)`` W/m².
 2. The array reads about 1.47 × Haurwitz in direct sun — above the top-of-atmosphere horizontal irradiance
-   (≈ 890 W/m² for this hour) — so the clear-sky curve is scaled by one factor fitted to the data: the mode of
-   ``GHI / GHI_clear`` above 1 (the level the sensors read in direct sun). ``k = GHI / (scale · GHI_clear)``.
+   (840–910 W/m² for this hour) — so the clear-sky curve is scaled by one factor fitted to the data: the
+   mode of ``GHI / GHI_clear`` above 1 (the level the sensors read in direct sun).
+   ``k = GHI / (scale · GHI_clear)``.
 3. A second is shaded where ``k < threshold`` (0.6; sensitivity at 0.5 and 0.7, and without the scale).
    Shadow durations are the run lengths of shaded seconds at each sensor, gaps the run lengths of sunlit
    seconds; runs touching the first or last second of the hour are censored and left out.
 4. The ``wind`` model runs on a field the size of the array with ``cell_size_m = 19.67 m`` and
    ``fleet.speed_mps = 19.67`` (one step = one second), wind 19.67 m/s, ``shadow_fraction`` set to the
-   measured fraction; the shadow state of the cells under the 50 sensors is recorded for 3601 samples
-   (reset + 3600 steps) over several seeds and treated exactly like the measurement.
+   measured fraction, wind direction from the array's own cloud-motion fit (:func:`cloud_motion`); the
+   shadow state of the cells under the 50 sensors is recorded for 3601 samples (reset + 3600 steps) over
+   several seeds and treated exactly like the measurement.
 5. Durations are compared with a two-sample Kolmogorov–Smirnov statistic (``scipy.stats.ks_2samp``). Runs are
    not independent samples (neighbouring sensors see the same cloud), so the p-value is optimistic and
    only the statistic is used to rank models. A small grid search over ``radius_m`` (and ``aspect``)
-   finds the values that fit this hour best.
+   finds the values that fit this hour best; two independent populations OR-ed together
+   (:func:`simulate_mixture`) show what a heavier-tailed size law would give.
 """
 
 from __future__ import annotations
