@@ -216,8 +216,7 @@ class raw_env(ParallelEnv):
         obs = self.core.reset(seeds=[seed])
         self.agents = self.possible_agents[:]
         self._trail = [self.sim.pos[0].copy()] if self.render_mode else []
-        observations = {a: obs[0, i] for i, a in enumerate(self.possible_agents)}
-        return observations, {a: {} for a in self.possible_agents}
+        return dict(zip(self.possible_agents, obs[0], strict=True)), {a: {} for a in self.possible_agents}
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         if not self.agents:
@@ -231,20 +230,25 @@ class raw_env(ParallelEnv):
         res, obs = self.core.step(acts)
         terminated = bool(res.terminated[0])
         truncated = bool(res.truncated[0])
-        rew = res.rewards[0]
-        terms = {name: v[0] for name, v in res.terms.items()}
-        observations, rewards, terms_out, truncs, infos = {}, {}, {}, {}, {}
-        for i, a in enumerate(self.possible_agents):
-            observations[a] = obs[0, i]
-            rewards[a] = float(rew[i])
-            terms_out[a] = terminated
-            truncs[a] = truncated
-            infos[a] = {
-                "reward_terms": {name: float(v[i]) for name, v in terms.items()},
-                "new_cells": int(res.new_cells[0, i]),
-                "collided": bool(res.collided[0, i]),
+        names = list(res.terms)
+        terms = np.stack([res.terms[n][0] for n in names], axis=1).tolist()
+        rew = res.rewards[0].tolist()
+        new_cells = res.new_cells[0].tolist()
+        collided = res.collided[0].tolist()
+        agents = self.possible_agents
+        observations = dict(zip(agents, obs[0], strict=True))
+        rewards = dict(zip(agents, rew, strict=True))
+        terms_out = dict.fromkeys(agents, terminated)
+        truncs = dict.fromkeys(agents, truncated)
+        infos = {
+            a: {
+                "reward_terms": dict(zip(names, terms[i], strict=True)),
+                "new_cells": new_cells[i],
+                "collided": collided[i],
                 "TimeLimit.truncated": truncated,
             }
+            for i, a in enumerate(agents)
+        }
         if self.render_mode:
             self._trail.append(self.sim.pos[0].copy())
             del self._trail[:-TRAIL_STEPS]

@@ -45,6 +45,7 @@ def _register() -> None:
     train.register(app)
     __import__("farmcover.cli.plan", fromlist=["register"]).register(app)
     __import__("farmcover.cli.evaluate", fromlist=["register"]).register(app)
+    __import__("farmcover.cli.benchmark", fromlist=["register"]).register(app)
 
 
 _register()

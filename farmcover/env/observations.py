@@ -58,17 +58,22 @@ OUTSIDE, SHADOW, COVERED, UNCOVERED = -1.0, -0.5, 0.0, 1.0
 
 
 # ------------------------------------------------------------------------------------------ kernels
+#
+# Each kernel is a per-env body (``_*_env``) and a driver looping over the envs to build. A ``prange``
+# driver was tried and dropped: on a busy 2-core machine waking the worker threads cost 30 ms per call
+# (60× the serial 6×6 build at B = 1024).
 
 
 @numba.njit(cache=True)
-def _study_kernel(
+def _study_env(
+    j: int,
+    b: int,
     free: np.ndarray,  # bool[H, W]
     covered: np.ndarray,  # bool[B, H, W]
     shadow: np.ndarray,  # bool[B, H, W]
     nxt: np.ndarray,  # float32[B, H, W] next-step shadow (memory) or dummy
     guid: np.ndarray,  # float32[B, k, H, W] or dummy
     pos: np.ndarray,  # int64[B, k, 2]
-    ids: np.ndarray,  # int64[n] envs to build; out row j is env ids[j]
     obstacles: np.ndarray,  # int64[B, K, 2] obstacle cells (grid clouds) or dummy
     use_obstacles: bool,
     n_obstacles: int,
@@ -82,84 +87,120 @@ def _study_kernel(
     sr = 1.0 / (H - 1) if H > 1 else 0.0
     sc = 1.0 / (W - 1) if W > 1 else 0.0
     mh, mw = 2 * H - 1, 2 * W - 1
+    # the map of the env padded by H−1 / W−1 cells of OUTSIDE: the drone-centred window of a drone on
+    # (pr, pc) is pad[pr : pr + mh, pc : pc + mw]
+    pad = np.full((3 * H - 2, 3 * W - 2), OUTSIDE, np.float32)
+    npad = np.zeros((3 * H - 2, 3 * W - 2) if memory else (1, 1), np.float32)
     obs_r = np.empty(n_obstacles, np.int64)
     obs_c = np.empty(n_obstacles, np.int64)
-    for j_env in range(ids.shape[0]):
-        b = ids[j_env]
-        n_cov = 0
-        n_obs = 0
-        for r in range(H):
-            for c in range(W):
-                if covered[b, r, c] and free[r, c]:
-                    n_cov += 1
-                if not use_obstacles and shadow[b, r, c] and n_obs < n_obstacles:
-                    obs_r[n_obs] = r
-                    obs_c[n_obs] = c
-                    n_obs += 1
-        if use_obstacles:
-            for m in range(n_obstacles):
-                obs_r[m] = obstacles[b, m, 0]
-                obs_c[m] = obstacles[b, m, 1]
-            n_obs = n_obstacles
-        frac = n_cov / n_free if n_free > 0 else 1.0
-        for i in range(k):
-            pr = pos[b, i, 0]
-            pc = pos[b, i, 1]
-            o = out[j_env, i]
-            o[0] = pr * sr
-            o[1] = pc * sc
-            j = 2
-            for m in range(n_obstacles):
-                if m < n_obs:
-                    o[j] = 1.0
-                    o[j + 1] = (obs_r[m] - pr) * sr
-                    o[j + 2] = (obs_c[m] - pc) * sc
+    n_cov = 0
+    n_obs = 0
+    for r in range(H):
+        for c in range(W):
+            v = OUTSIDE
+            if free[r, c]:
+                n_cov += covered[b, r, c]
+                if shadow[b, r, c]:
+                    v = SHADOW
+                elif covered[b, r, c]:
+                    v = COVERED
                 else:
-                    o[j] = 0.0
-                    o[j + 1] = 0.0
-                    o[j + 2] = 0.0
-                j += 3
-            for d in range(k):
-                if d != i:
-                    o[j] = (pos[b, d, 0] - pr) * sr
-                    o[j + 1] = (pos[b, d, 1] - pc) * sc
-                    j += 2
-            # drone-centred map: window cell (y, x) is grid cell (pr − (H−1) + y, pc − (W−1) + x)
-            for y in range(mh):
-                r = pr - (H - 1) + y
-                for x in range(mw):
-                    c = pc - (W - 1) + x
-                    if r < 0 or r >= H or c < 0 or c >= W or not free[r, c]:
-                        v = OUTSIDE
-                    elif shadow[b, r, c]:
-                        v = SHADOW
-                    elif covered[b, r, c]:
-                        v = COVERED
-                    else:
-                        v = UNCOVERED
-                    if guided and v >= 0.0:
-                        v += guid[b, i, r, c]
-                    o[j] = v
-                    j += 1
+                    v = UNCOVERED
+            pad[H - 1 + r, W - 1 + c] = v
             if memory:
-                for y in range(mh):
-                    r = pr - (H - 1) + y
-                    for x in range(mw):
-                        c = pc - (W - 1) + x
-                        if r < 0 or r >= H or c < 0 or c >= W:
-                            o[j] = 0.0
-                        else:
-                            o[j] = nxt[b, r, c]
-                        j += 1
-            o[j] = frac
+                npad[H - 1 + r, W - 1 + c] = nxt[b, r, c]
+            if not use_obstacles and shadow[b, r, c] and n_obs < n_obstacles:
+                obs_r[n_obs] = r
+                obs_c[n_obs] = c
+                n_obs += 1
+    if use_obstacles:
+        for m in range(n_obstacles):
+            obs_r[m] = obstacles[b, m, 0]
+            obs_c[m] = obstacles[b, m, 1]
+        n_obs = n_obstacles
+    frac = n_cov / n_free if n_free > 0 else 1.0
+    for i in range(k):
+        pr = pos[b, i, 0]
+        pc = pos[b, i, 1]
+        o = out[j, i]
+        o[0] = pr * sr
+        o[1] = pc * sc
+        q = 2
+        for m in range(n_obstacles):
+            if m < n_obs:
+                o[q] = 1.0
+                o[q + 1] = (obs_r[m] - pr) * sr
+                o[q + 2] = (obs_c[m] - pc) * sc
+            else:
+                o[q] = 0.0
+                o[q + 1] = 0.0
+                o[q + 2] = 0.0
+            q += 3
+        for d in range(k):
+            if d != i:
+                o[q] = (pos[b, d, 0] - pr) * sr
+                o[q + 1] = (pos[b, d, 1] - pc) * sc
+                q += 2
+        m0 = q
+        for y in range(mh):
+            o[q : q + mw] = pad[pr + y, pc : pc + mw]
+            q += mw
+        if guided:
+            for r in range(H):
+                for c in range(W):
+                    if free[r, c] and not shadow[b, r, c]:
+                        o[m0 + (r - pr + H - 1) * mw + (c - pc + W - 1)] += guid[b, i, r, c]
+        if memory:
+            for y in range(mh):
+                o[q : q + mw] = npad[pr + y, pc : pc + mw]
+                q += mw
+        o[q] = frac
 
 
 @numba.njit(cache=True)
-def _plane(src, pr, pc, half, out, scale, bias, positive):  # type: ignore[no-untyped-def,unused-ignore]
+def _study_serial(
+    free,
+    covered,
+    shadow,
+    nxt,
+    guid,
+    pos,
+    ids,
+    obstacles,
+    use_obstacles,
+    n_obstacles,
+    memory,
+    guided,
+    n_free,
+    out,
+):  # type: ignore[no-untyped-def,unused-ignore]
+    for j in range(ids.shape[0]):
+        _study_env(
+            j,
+            ids[j],
+            free,
+            covered,
+            shadow,
+            nxt,
+            guid,
+            pos,
+            obstacles,
+            use_obstacles,
+            n_obstacles,
+            memory,
+            guided,
+            n_free,
+            out,
+        )
+
+
+@numba.njit(cache=True)
+def _plane(src, pr, pc, half, out, scale, bias, positive, ta_inv):  # type: ignore[no-untyped-def,unused-ignore]
     """``out[y, x] = scale·v + bias`` for the cell at window offset (y, x) from the drone, ``bias`` outside.
 
-    ``v`` is ``src[r, c]`` (``positive``: 1 where ``src[r, c] > 0``). Branch-free inner loop over the columns
-    that lie inside the grid.
+    ``v`` is ``src[r, c]``; with ``positive`` 1 where ``src[r, c] > 0``; with ``ta_inv > 0``
+    ``min(src[r, c]·ta_inv, 1)`` (time available over the horizon). Branch-free inner loop over the
+    columns inside the grid.
     """
     H, W = src.shape
     w = 2 * half + 1
@@ -178,6 +219,9 @@ def _plane(src, pr, pc, half, out, scale, bias, positive):  # type: ignore[no-un
         if positive:
             for x in range(x0, x1):
                 row[x] = scale * (src[r, c0 + x] > 0) + bias
+        elif ta_inv > 0.0:
+            for x in range(x0, x1):
+                row[x] = scale * min(src[r, c0 + x] * ta_inv, 1.0) + bias
         else:
             for x in range(x0, x1):
                 row[x] = scale * src[r, c0 + x] + bias
@@ -186,25 +230,20 @@ def _plane(src, pr, pc, half, out, scale, bias, positive):  # type: ignore[no-un
 
 
 @numba.njit(cache=True)
-def _egocentric_kernel(
+def _egocentric_env(
+    j: int,
+    b: int,
     free: np.ndarray,  # bool[H, W]
     covered: np.ndarray,  # bool[B, H, W]
     shadow: np.ndarray,  # bool[B, H, W]
-    forecast: np.ndarray,  # float32[B, H, W] in [0, 1]
+    ta: np.ndarray,  # int32[B, H, W] time available, or dummy
+    prob: np.ndarray,  # float32[B, H, W] next-step shadow probability, or dummy
+    ta_inv: float,  # 1/horizon when the forecast channel is ``time_available``, else 0
     guid: np.ndarray,  # float32[B, k, H, W] or dummy
     use_guid: bool,
     pos: np.ndarray,  # int64[B, k, 2]
-    ids: np.ndarray,  # int64[n] envs to build; output row j is env ids[j]
     half: int,
-    # overview: pixel i covers rows row_lo[i]..row_hi[i]-1; cell row r lies in pixels prow_lo[r]..prow_hi[r]-1
-    row_lo: np.ndarray,
-    row_hi: np.ndarray,
-    col_lo: np.ndarray,
-    col_hi: np.ndarray,
-    prow_lo: np.ndarray,
-    prow_hi: np.ndarray,
-    pcol_lo: np.ndarray,
-    pcol_hi: np.ndarray,
+    ranges: np.ndarray,  # int64[4, o]: row_lo, row_hi, col_lo, col_hi of each overview pixel
     win: np.ndarray,  # C-contiguous [n, k, Cw, w, w] (float32 or uint8)
     ov: np.ndarray,  # C-contiguous [n, k, Co, o, o]; may be ``win`` itself (image layout)
     ov_ch0: int,  # first overview channel in ``ov``
@@ -212,81 +251,104 @@ def _egocentric_kernel(
     bias: float,
 ) -> None:
     k = pos.shape[1]
-    H, W = free.shape
-    o = row_lo.shape[0]
+    w = 2 * half + 1
+    o = ranges.shape[1]
     one = scale + bias
-    occ = np.zeros((H, W), np.int64)
+    row_lo, row_hi, col_lo, col_hi = ranges[0], ranges[1], ranges[2], ranges[3]
+    cov_b = covered[b]
+    sh_b = shadow[b]
+    # overview channels shared by every drone of the env: written for drone 0, copied to the others
+    ov0 = ov[j, 0]
     acc = np.zeros((3, o, o), np.float32)
-    inv_area = np.empty((o, o), np.float32)
     for pi in range(o):
         for pj in range(o):
-            inv_area[pi, pj] = scale / ((row_hi[pi] - row_lo[pi]) * (col_hi[pj] - col_lo[pj]))
-    partition = o <= H and o <= W
-    for j in range(ids.shape[0]):
-        b = ids[j]
-        # overview channels shared by every drone of the env: written for drone 0, copied to the others
-        ov0 = ov[j, 0]
-        cov_b = covered[b]
-        sh_b = shadow[b]
-        if partition:
-            # every cell lies in exactly one pixel: one pass over the cells
-            acc[:] = 0.0
-            for r in range(H):
-                pi = prow_lo[r]
-                for c in range(W):
-                    pj = pcol_lo[c]
+            for r in range(row_lo[pi], row_hi[pi]):
+                for c in range(col_lo[pj], col_hi[pj]):
                     acc[0, pi, pj] += free[r, c]
                     acc[1, pi, pj] += cov_b[r, c]
                     acc[2, pi, pj] += sh_b[r, c]
+            inv = scale / ((row_hi[pi] - row_lo[pi]) * (col_hi[pj] - col_lo[pj]))
             for ch in range(3):
-                for pi in range(o):
-                    for pj in range(o):
-                        ov0[ov_ch0 + ch, pi, pj] = acc[ch, pi, pj] * inv_area[pi, pj] + bias
+                ov0[ov_ch0 + ch, pi, pj] = acc[ch, pi, pj] * inv + bias
+    for i in range(k):
+        pr = pos[b, i, 0]
+        pc = pos[b, i, 1]
+        _plane(free, pr, pc, half, win[j, i, 0], scale, bias, True, 0.0)
+        _plane(cov_b, pr, pc, half, win[j, i, 1], scale, bias, True, 0.0)
+        _plane(sh_b, pr, pc, half, win[j, i, 2], scale, bias, True, 0.0)
+        if ta_inv > 0.0:
+            _plane(ta[b], pr, pc, half, win[j, i, 3], scale, bias, False, ta_inv)
         else:
+            _plane(prob[b], pr, pc, half, win[j, i, 3], scale, bias, False, 0.0)
+        if use_guid:
+            _plane(guid[b, i], pr, pc, half, win[j, i, 5], scale, bias, False, 0.0)
+        others = win[j, i, 4]
+        others[:] = bias
+        ovi = ov[j, i]
+        if i > 0:
+            ovi[ov_ch0 : ov_ch0 + 3] = ov0[ov_ch0 : ov_ch0 + 3]
+        ovi[ov_ch0 + 3 : ov_ch0 + 5] = bias
+        for d in range(k):
+            r = pos[b, d, 0]
+            c = pos[b, d, 1]
+            if d != i:
+                y = r - pr + half
+                x = c - pc + half
+                if 0 <= y < w and 0 <= x < w:
+                    others[y, x] = one
+            ch = ov_ch0 + (4 if d == i else 3)
             for pi in range(o):
-                for pj in range(o):
-                    nf = 0
-                    ncov = 0
-                    nsh = 0
-                    for r in range(row_lo[pi], row_hi[pi]):
-                        for c in range(col_lo[pj], col_hi[pj]):
-                            nf += free[r, c]
-                            ncov += cov_b[r, c]
-                            nsh += sh_b[r, c]
-                    ov0[ov_ch0, pi, pj] = nf * inv_area[pi, pj] + bias
-                    ov0[ov_ch0 + 1, pi, pj] = ncov * inv_area[pi, pj] + bias
-                    ov0[ov_ch0 + 2, pi, pj] = nsh * inv_area[pi, pj] + bias
-        for i in range(k):
-            occ[pos[b, i, 0], pos[b, i, 1]] += 1
-        for i in range(k):
-            pr = pos[b, i, 0]
-            pc = pos[b, i, 1]
-            occ[pr, pc] -= 1  # others only
-            _plane(free, pr, pc, half, win[j, i, 0], scale, bias, True)
-            _plane(cov_b, pr, pc, half, win[j, i, 1], scale, bias, True)
-            _plane(sh_b, pr, pc, half, win[j, i, 2], scale, bias, True)
-            _plane(forecast[b], pr, pc, half, win[j, i, 3], scale, bias, False)
-            _plane(occ, pr, pc, half, win[j, i, 4], scale, bias, True)
-            if use_guid:
-                _plane(guid[b, i], pr, pc, half, win[j, i, 5], scale, bias, False)
-            occ[pr, pc] += 1
-            ovi = ov[j, i]
-            if i > 0:
-                ovi[ov_ch0 : ov_ch0 + 3] = ov0[ov_ch0 : ov_ch0 + 3]
-            ovi[ov_ch0 + 3 : ov_ch0 + 5] = bias
-            for d in range(k):
-                ch = ov_ch0 + (4 if d == i else 3)
-                r = pos[b, d, 0]
-                c = pos[b, d, 1]
-                for pi in range(prow_lo[r], prow_hi[r]):
-                    for pj in range(pcol_lo[c], pcol_hi[c]):
-                        ovi[ch, pi, pj] = one
-        for i in range(k):
-            occ[pos[b, i, 0], pos[b, i, 1]] = 0
+                if row_lo[pi] <= r < row_hi[pi]:
+                    for pj in range(o):
+                        if col_lo[pj] <= c < col_hi[pj]:
+                            ovi[ch, pi, pj] = one
 
 
-def _block_ranges(n: int, o: int) -> tuple[np.ndarray, ...]:
-    """Cell ranges of ``o`` pixels over ``n`` cells, and the pixel range of each cell.
+@numba.njit(cache=True)
+def _egocentric_serial(
+    free,
+    covered,
+    shadow,
+    ta,
+    prob,
+    ta_inv,
+    guid,
+    use_guid,
+    pos,
+    ids,
+    half,
+    ranges,
+    win,
+    ov,
+    ov_ch0,
+    scale,
+    bias,
+):  # type: ignore[no-untyped-def,unused-ignore]
+    for j in range(ids.shape[0]):
+        _egocentric_env(
+            j,
+            ids[j],
+            free,
+            covered,
+            shadow,
+            ta,
+            prob,
+            ta_inv,
+            guid,
+            use_guid,
+            pos,
+            half,
+            ranges,
+            win,
+            ov,
+            ov_ch0,
+            scale,
+            bias,
+        )
+
+
+def _block_ranges(n: int, o: int) -> tuple[np.ndarray, np.ndarray]:
+    """Cell ranges ``lo[i] … hi[i]−1`` of ``o`` overview pixels over ``n`` cells.
 
     ``n ≥ o``: pixel ``i`` averages cells ``⌊i·n/o⌋ … ⌊(i+1)·n/o⌋−1`` (a partition). ``n < o``: pixel ``i``
     samples the single cell ``⌊(i+0.5)·n/o⌋`` (nearest).
@@ -298,10 +360,7 @@ def _block_ranges(n: int, o: int) -> tuple[np.ndarray, ...]:
     else:
         lo = np.floor((i + 0.5) * n / o).astype(np.int64)
         hi = lo + 1
-    cells = np.arange(n)
-    plo = np.array([np.flatnonzero((lo <= r) & (r < hi))[0] for r in cells], dtype=np.int64)
-    phi = np.array([np.flatnonzero((lo <= r) & (r < hi))[-1] + 1 for r in cells], dtype=np.int64)
-    return lo.astype(np.int64), hi.astype(np.int64), plo, phi
+    return lo.astype(np.int64), hi.astype(np.int64)
 
 
 # ------------------------------------------------------------------------------------------ builder
@@ -324,6 +383,9 @@ class ObservationBuilder:
         self.free = np.ascontiguousarray(sim.free, dtype=bool)
         self.n_free = int(sim.n_free)
         self.guidance: GuidanceProvider = guidance if guidance is not None else default_guidance(scenario)
+        self._dummy3 = np.zeros((1, 1, 1), np.float32)
+        self._dummy3i = np.zeros((1, 1, 1), np.int32)
+        self._dummy4 = np.zeros((1, 1, 1, 1), np.float32)
         clouds = sim.clouds_cfg
         self.uses_guidance = self.preset == "study_guided" or (
             self.preset == "egocentric" and self.cfg.guidance
@@ -362,9 +424,7 @@ class ObservationBuilder:
         self.n_window_channels = 6 if cfg.guidance else 5
         self.n_overview_channels = len(OVERVIEW_CHANNELS)
         self.dtype = np.uint8 if cfg.dtype == "uint8" else np.float32
-        rlo, rhi, prlo, prhi = _block_ranges(self.H, o)
-        clo, chi, pclo, pchi = _block_ranges(self.W, o)
-        self._ranges = (rlo, rhi, clo, chi, prlo, prhi, pclo, pchi)
+        self._ranges = np.stack([*_block_ranges(self.H, o), *_block_ranges(self.W, o)])
         n_win = self.n_window_channels * w * w
         n_ov = self.n_overview_channels * o * o
         if cfg.layout == "image":
@@ -413,7 +473,7 @@ class ObservationBuilder:
         cells = getattr(getattr(sim, "clouds", None), "cells", None)
         use_list = sim.clouds_cfg.model == "grid" and cells is not None
         obstacles = np.ascontiguousarray(cells, dtype=np.int64) if use_list else np.zeros((1, 1, 2), np.int64)
-        _study_kernel(
+        _study_serial(
             self.free,
             sim.covered,
             sim.shadow,
@@ -434,11 +494,12 @@ class ObservationBuilder:
     def _build_egocentric(self, sim: Any, ids: np.ndarray, out: np.ndarray) -> np.ndarray:
         n, k, cfg = ids.size, self.k, self.cfg
         if cfg.forecast == "time_available":
-            ta = sim.time_available(cfg.horizon)
-            forecast = np.minimum(ta, cfg.horizon).astype(np.float32) * np.float32(1.0 / cfg.horizon)
+            ta = np.ascontiguousarray(sim.time_available(cfg.horizon), dtype=np.int32)
+            prob, ta_inv = self._dummy3, 1.0 / cfg.horizon
         else:
-            forecast = np.asarray(sim.shadow_forecast(1)[:, 0], dtype=np.float32)
-        guid = self._guidance(sim) if cfg.guidance else np.zeros((1, 1, 1, 1), np.float32)
+            ta, ta_inv = self._dummy3i, 0.0
+            prob = np.ascontiguousarray(sim.shadow_forecast(1)[:, 0], dtype=np.float32)
+        guid = self._guidance(sim) if cfg.guidance else self._dummy4
         w, o = self.window, self.overview
         cw, co = self.n_window_channels, self.n_overview_channels
         scale, bias = (255.0, 0.5) if self.dtype == np.uint8 else (1.0, 0.0)
@@ -450,23 +511,10 @@ class ObservationBuilder:
             win = np.empty((n, k, cw, w, w), self.dtype)
             ov = np.empty((n, k, co, o, o), self.dtype)
             ov_ch0 = 0
-        _egocentric_kernel(
-            self.free,
-            sim.covered,
-            sim.shadow,
-            np.ascontiguousarray(forecast),
-            guid,
-            bool(cfg.guidance),
-            sim.pos,
-            ids,
-            w // 2,
-            *self._ranges,
-            win,
-            ov,
-            ov_ch0,
-            scale,
-            bias,
-        )
+        _egocentric_serial(
+            self.free, sim.covered, sim.shadow, ta, prob, ta_inv, guid, bool(cfg.guidance), sim.pos, ids,
+            w // 2, self._ranges, win, ov, ov_ch0, scale, bias,
+        )  # fmt: skip
         if not image:
             nw = cw * w * w
             out[:, :, :nw] = win.reshape(n, k, nw)

@@ -16,8 +16,9 @@ next reset. For the same scenario, seed and actions both give the trajectories o
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import gymnasium as gym
@@ -30,6 +31,9 @@ from farmcover.env.batch import EnvCore
 from farmcover.sim.actions import N_ACTIONS
 
 __all__ = ["FarmcoverVecEnv", "supersuit_vec_env"]
+
+#: the info of a slot with nothing to report (read-only; SB3 and its wrappers only read such infos)
+_NO_INFO: Mapping[str, Any] = MappingProxyType({})
 
 
 class FarmcoverVecEnv(VecEnv):
@@ -47,9 +51,10 @@ class FarmcoverVecEnv(VecEnv):
         grid: a prebuilt FieldGrid; guidance_provider: see :class:`farmcover.env.guidance.GuidanceProvider`.
         **observation: keys of the scenario's ``observation`` section to override.
 
-    The observation array returned by :meth:`step_wait` / :meth:`reset` is one of two buffers used in
-    turn (a fresh 20 MB array per step costs more in page faults than building it); SB3 copies it into its
-    rollout buffer. Copy it yourself if you keep observations for more than one step.
+    Infos of slots with nothing to report are one shared read-only empty mapping; copy one before
+    writing into it. The observation array returned by :meth:`step_wait` / :meth:`reset` is one of two
+    buffers used in turn (a fresh 20 MB array per step costs more in page faults than building it); SB3
+    copies it into its rollout buffer. Copy it yourself if you keep observations for more than one step.
     """
 
     def __init__(
@@ -134,12 +139,15 @@ class FarmcoverVecEnv(VecEnv):
         ended = res.terminated | res.truncated
         rewards = res.rewards.reshape(-1)
         dones = np.repeat(ended, self.k)
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        infos: list[Any]
         if self.info_reward_terms:
             names = list(res.terms)
             stacked = np.stack([res.terms[n].reshape(-1) for n in names], axis=1).tolist()
-            for s, row in enumerate(stacked):
-                infos[s]["reward_terms"] = dict(zip(names, row, strict=True))
+            infos = [{"reward_terms": dict(zip(names, row, strict=True))} for row in stacked]
+        else:
+            # slots with nothing to report share one read-only empty mapping (2048 fresh dicts per step
+            # cost a fifth of a 6×6 batch step); slots of finished envs get their own dicts below
+            infos = [_NO_INFO] * self.num_envs
         if ended.any():
             ids = np.flatnonzero(ended)
             coverage = sim.n_covered[ids] / sim.n_free
@@ -147,7 +155,7 @@ class FarmcoverVecEnv(VecEnv):
             for j, e in enumerate(ids.tolist()):
                 trunc = bool(res.truncated[e])
                 for i in range(self.k):
-                    info = infos[e * self.k + i]
+                    info = infos[e * self.k + i] = dict(infos[e * self.k + i])
                     info["terminal_observation"] = obs[e, i].copy()
                     info["TimeLimit.truncated"] = trunc
                     info["coverage"] = float(coverage[j])

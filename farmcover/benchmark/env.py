@@ -1,0 +1,268 @@
+"""``farmcover benchmark env``: agent-steps per second of the environment facades.
+
+Cases (scenarios in ``scenarios/bench/``), each timed ``repeats`` times after a warm-up, reported as the
+median; actions are uniform random (drawn before the clock starts), finished episodes are reset inside the
+timed loop:
+
+* ``pettingzoo``: ``farmcover_v0.parallel_env`` (1 env, 32×32, 4 drones, wind, ``egocentric``);
+* ``batched_study``: :class:`farmcover.env.vector.FarmcoverVecEnv` — the batched core plus observations,
+  infos and auto-reset — at B = 1024 (6×6, 2 drones, grid obstacles, ``study``);
+* ``batched_egocentric``: the same at B = 1024 on the 32×32 wind scenario with ``egocentric``.
+
+Each case is paired with a reference measured in the same run: :class:`ToyDictEnv`, a plain dict-API env
+of the same grid size, fleet and observation shape written the obvious way (a Python loop over agents,
+one numpy crop per observation), stepped one env at a time. Its rate is what a straightforward
+implementation achieves on this machine, so the ratio is comparable across machines.
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Callable
+from functools import partial
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from farmcover.sim.actions import DELTAS
+
+BENCH_DIR = Path(__file__).resolve().parents[2] / "scenarios" / "bench"
+
+#: agent-steps/s the cases should reach on 2 CPU cores
+TARGETS = {"pettingzoo": 50_000, "batched_study": 2_000_000, "batched_egocentric": 300_000}
+
+
+@dataclass
+class CaseResult:
+    """One benchmark case: its median rate, the repeats, and the toy reference."""
+
+    case: str
+    scenario: str
+    n_envs: int
+    drones: int
+    obs_shape: list[int]
+    agent_steps: int
+    agent_steps_per_s: float
+    repeats_per_s: list[float]
+    target: int
+    meets_target: bool
+    toy_agent_steps_per_s: float
+    speedup_vs_toy: float
+
+
+class ToyDictEnv:
+    """A plain dict-API multi-agent grid env (the reference of the benchmark).
+
+    Agents move on an ``H``×``W`` grid, cover the cells they enter (+1), and observe a crop of the
+    coverage map of ``obs_size`` values around them; the episode ends after ``max_steps``.
+    """
+
+    def __init__(self, rows: int, cols: int, k: int, obs_shape: tuple[int, ...], max_steps: int) -> None:
+        self.H, self.W, self.k = rows, cols, k
+        self.obs_shape = obs_shape
+        self.obs_size = int(np.prod(obs_shape))
+        self.max_steps = max_steps
+        self.agents = [f"drone_{i}" for i in range(k)]
+        self.rng = np.random.default_rng(0)
+
+    def reset(self, seed: int | None = None) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self.covered = np.zeros((self.H, self.W), dtype=np.float32)
+        self.pos = [
+            (int(self.rng.integers(0, self.H)), int(self.rng.integers(0, self.W))) for _ in range(self.k)
+        ]
+        self.t = 0
+        return {a: self._obs(i) for i, a in enumerate(self.agents)}, {a: {} for a in self.agents}
+
+    def _obs(self, i: int) -> np.ndarray:
+        r, c = self.pos[i]
+        flat = self.covered[max(0, r - 5) : r + 6, max(0, c - 5) : c + 6].ravel()
+        out = np.zeros(self.obs_size, dtype=np.float32)
+        out[: min(flat.size, self.obs_size)] = flat[: self.obs_size]
+        return out.reshape(self.obs_shape)
+
+    def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
+        obs, rew, term, trunc, info = {}, {}, {}, {}, {}
+        self.t += 1
+        done = self.t >= self.max_steps
+        for i, a in enumerate(self.agents):
+            dr, dc = DELTAS[actions[a]]
+            r, c = self.pos[i][0] + int(dr), self.pos[i][1] + int(dc)
+            if 0 <= r < self.H and 0 <= c < self.W:
+                self.pos[i] = (r, c)
+            new = self.covered[self.pos[i]] == 0.0
+            self.covered[self.pos[i]] = 1.0
+            obs[a] = self._obs(i)
+            rew[a] = 1.0 if new else 0.0
+            term[a] = False
+            trunc[a] = done
+            info[a] = {}
+        return obs, rew, term, trunc, info
+
+
+# ----------------------------------------------------------------------------------------- timers
+
+
+def _time_pettingzoo(scenario: Any, steps: int, seed: int) -> float:
+    from farmcover import farmcover_v0
+
+    env = farmcover_v0.parallel_env(scenario)
+    agents = env.possible_agents
+    acts = np.random.default_rng(seed).integers(0, 5, (steps, len(agents)))
+    dicts = [dict(zip(agents, row.tolist(), strict=True)) for row in acts]
+    env.reset(seed=seed)
+    t0 = time.perf_counter()
+    for a in dicts:
+        env.step(a)
+        if not env.agents:
+            env.reset()
+    return time.perf_counter() - t0
+
+
+def _time_toy(rows: int, cols: int, k: int, obs_shape: tuple[int, ...], steps: int, seed: int) -> float:
+    env = ToyDictEnv(rows, cols, k, obs_shape, max_steps=4 * rows * cols // k)
+    acts = np.random.default_rng(seed).integers(0, 5, (steps, k))
+    dicts = [dict(zip(env.agents, row.tolist(), strict=True)) for row in acts]
+    env.reset(seed=seed)
+    t0 = time.perf_counter()
+    for a in dicts:
+        _, _, _, trunc, _ = env.step(a)
+        if trunc[env.agents[0]]:
+            env.reset()
+    return time.perf_counter() - t0
+
+
+def _time_vec(venv: Any, steps: int, seed: int) -> float:
+    acts = np.random.default_rng(seed).integers(0, 5, (steps, venv.num_envs))
+    venv.seed(seed)
+    venv.reset()
+    t0 = time.perf_counter()
+    for a in acts:
+        venv.step_async(a)
+        venv.step_wait()
+    return time.perf_counter() - t0
+
+
+# ----------------------------------------------------------------------------------------- run
+
+
+def run_env_benchmark(
+    repeats: int = 3, *, scale: float = 1.0, progress: bool = True, bench_dir: Path | None = None
+) -> list[CaseResult]:
+    """Time the three cases (see the module docstring); ``scale`` multiplies the step counts."""
+    from farmcover.config import load_scenario
+    from farmcover.env.vector import FarmcoverVecEnv
+
+    folder = bench_dir or BENCH_DIR
+    ego = load_scenario(folder / "egocentric_32x32_wind.yaml")
+    study = load_scenario(folder / "study_6x6_grid.yaml")
+    pz_steps = max(50, int(3000 * scale))
+    vec_steps = {"batched_study": max(5, int(300 * scale)), "batched_egocentric": max(3, int(40 * scale))}
+    n_envs = 1024
+
+    plan: list[tuple[str, Any]] = [("pettingzoo", ego), ("batched_study", study), ("batched_egocentric", ego)]
+    total = len(plan) * (repeats + 1) * 2
+    results: list[CaseResult] = []
+    with _progress(progress, total) as tick:
+        for case, sc in plan:
+            from farmcover.field import build_grid
+
+            grid = build_grid(sc)
+            k = sc.fleet.count
+            if case == "pettingzoo":
+                from farmcover import farmcover_v0
+
+                shape = farmcover_v0.parallel_env(sc).observation_space("drone_0").shape
+                steps, envs = pz_steps, 1
+                timed: Callable[[int], float] = partial(_time_pettingzoo, sc, steps)
+
+            else:
+                venv = FarmcoverVecEnv(sc, n_envs, seed=0, grid=grid)
+                shape = venv.observation_space.shape
+                steps, envs = vec_steps[case], n_envs
+                timed = partial(_time_vec, venv, steps)
+
+            agent_steps = steps * envs * k
+            toy_steps = max(50, pz_steps)
+            rates, toy_rates = [], []
+            for rep in range(repeats + 1):  # the first round warms up (numba, caches) and is dropped
+                dt = timed(rep)
+                tick()
+                toy_dt = _time_toy(grid.shape[0], grid.shape[1], k, tuple(shape), toy_steps, rep)
+                tick()
+                if rep:
+                    rates.append(agent_steps / dt)
+                    toy_rates.append(toy_steps * k / toy_dt)
+            med, toy_med = statistics.median(rates), statistics.median(toy_rates)
+            results.append(
+                CaseResult(
+                    case=case,
+                    scenario=f"scenarios/bench/{Path(str(sc.source)).name}",
+                    n_envs=envs,
+                    drones=k,
+                    obs_shape=[int(x) for x in shape],
+                    agent_steps=agent_steps,
+                    agent_steps_per_s=med,
+                    repeats_per_s=rates,
+                    target=TARGETS[case],
+                    meets_target=med >= TARGETS[case],
+                    toy_agent_steps_per_s=toy_med,
+                    speedup_vs_toy=med / toy_med,
+                )
+            )
+    return results
+
+
+class _progress:
+    """A rich progress bar on stderr (a no-op when off)."""
+
+    def __init__(self, on: bool, total: int) -> None:
+        self.on, self.total = on, total
+
+    def __enter__(self) -> Any:
+        if not self.on:
+            return lambda: None
+        from rich.console import Console
+        from rich.progress import Progress
+
+        self._p = Progress(console=Console(stderr=True), transient=True)
+        self._p.__enter__()
+        task = self._p.add_task("benchmark env", total=self.total)
+        return lambda: self._p.advance(task)
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.on:
+            self._p.__exit__(*exc)
+
+
+def results_table(results: list[CaseResult]) -> str:
+    """The results as a Markdown table (as in docs/environment.md)."""
+    lines = [
+        "| case | scenario | envs × drones | obs shape | agent-steps/s (median) | target "
+        "| toy dict env | ratio |",
+        "|---|---|---|---|---:|---:|---:|---:|",
+    ]
+    for r in results:
+        lines.append(
+            f"| {r.case} | `{r.scenario}` | {r.n_envs} × {r.drones} | {tuple(r.obs_shape)} "
+            f"| {r.agent_steps_per_s:,.0f} | {r.target:,} {'✓' if r.meets_target else '✗'} "
+            f"| {r.toy_agent_steps_per_s:,.0f} | {r.speedup_vs_toy:.1f}× |"
+        )
+    return "\n".join(lines)
+
+
+def results_json(results: list[CaseResult], repeats: int) -> dict[str, Any]:
+    import os
+    import platform
+
+    return {
+        "benchmark": "env",
+        "repeats": repeats,
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "cases": [asdict(r) for r in results],
+    }
