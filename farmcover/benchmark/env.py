@@ -18,10 +18,10 @@ implementation achieves on this machine, so the ratio is comparable across machi
 from __future__ import annotations
 
 import statistics
-from collections.abc import Callable
-from functools import partial
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
