@@ -43,5 +43,18 @@ def planners(
     run(json_out=as_json)
 
 
+@benchmark_app.command("shadows")
+def shadows(
+    as_json: bool = typer.Option(False, "--json", help="Print the results as one JSON object."),
+    out: str | None = typer.Option(None, "--out", help="Folder for shadows.json and the PNG figures."),
+    seeds: int = typer.Option(8, "--seeds", min=1, help="Simulated hours (seeds 0..N-1)."),
+    no_tune: bool = typer.Option(False, "--no-tune", help="Skip the radius/aspect grid search."),
+) -> None:
+    """The wind shadow model against the HOPE-Melpitz 1 Hz pyranometer array (durations, KS statistic)."""
+    from farmcover.benchmark.shadows import run
+
+    run(out, json_out=as_json, seeds=range(seeds), do_tune=not no_tune)
+
+
 def register(app: typer.Typer) -> None:
     app.add_typer(benchmark_app, name="benchmark")
