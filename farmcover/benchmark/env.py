@@ -86,7 +86,11 @@ class ToyDictEnv:
         return out.reshape(self.obs_shape)
 
     def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
-        obs, rew, term, trunc, info = {}, {}, {}, {}, {}
+        obs: dict[str, np.ndarray] = {}
+        rew: dict[str, float] = {}
+        term: dict[str, bool] = {}
+        trunc: dict[str, bool] = {}
+        info: dict[str, dict] = {}
         self.t += 1
         done = self.t >= self.max_steps
         for i, a in enumerate(self.agents):
@@ -182,7 +186,7 @@ def run_env_benchmark(
 
             else:
                 venv = FarmcoverVecEnv(sc, n_envs, seed=0, grid=grid)
-                shape = venv.observation_space.shape
+                shape = tuple(venv.observation_space.shape or ())
                 steps, envs = vec_steps[case], n_envs
                 timed = partial(_time_vec, venv, steps)
 

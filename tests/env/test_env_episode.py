@@ -137,3 +137,40 @@ def test_rgb_frames_and_human_mode_without_display(monkeypatch: pytest.MonkeyPat
         for _ in range(3):
             human.step({"drone_0": STAY, "drone_1": STAY})
     assert sum("needs a display" in str(w.message) for w in caught) == 1
+
+
+class _FixedTarget:
+    """Guidance whose next cell is always (0, 2)."""
+
+    def reset(self, sim, env_ids=None) -> None:
+        return None
+
+    def guidance_map(self, sim) -> np.ndarray:
+        return np.zeros((sim.B, sim.k, sim.H, sim.W), np.float32)
+
+    def next_cells(self, sim) -> np.ndarray:
+        return np.tile(np.array([0, 2], np.int64), (sim.B, sim.k, 1))
+
+
+def test_guidance_shaping_is_potential_based_by_hand() -> None:
+    # Φ = −(Manhattan distance to the next guidance cell); term = c·(γ·Φ(s′) − Φ(s)), Φ(s′) = 0 at the end
+    sc = scenario(
+        rows=1, cols=4, k=1, clouds="none", rewards={"guidance_shaping": 2.0, "shaping_gamma": 0.5}, **LINE
+    )
+    env = farmcover_v0.parallel_env(sc, guidance_provider=_FixedTarget())
+    env.reset(seed=0)
+    _, rew, _, _, info = env.step({"drone_0": RIGHT})  # (0,0) → (0,1): Φ −2 → −1
+    assert info["drone_0"]["reward_terms"]["shaping"] == pytest.approx(2.0 * (0.5 * -1 + 2))
+    assert rew["drone_0"] == pytest.approx(10.0 + 3.0)
+    _, _, _, _, info = env.step({"drone_0": STAY})  # Φ −1 → −1
+    assert info["drone_0"]["reward_terms"]["shaping"] == pytest.approx(2.0 * (0.5 * -1 + 1))
+    env.step({"drone_0": RIGHT})
+    _, _, term, _, info = env.step({"drone_0": RIGHT})  # covers the last cell: Φ(s′) = 0
+    assert term["drone_0"]
+    assert info["drone_0"]["reward_terms"]["shaping"] == pytest.approx(2.0 * (0.0 + 0.0))
+
+
+def test_default_scenario_loads() -> None:
+    env = farmcover_v0.parallel_env()
+    assert env.scenario.display_name == "two_drones"
+    assert env.possible_agents == ["drone_0", "drone_1"]
