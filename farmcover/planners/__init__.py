@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from farmcover.errors import PlanningError
+from farmcover.planners.base import PlannerPolicy, Policy
 from farmcover.planners.partition import balanced_partition, partition_stc_paths
 from farmcover.planners.stc import stc_path
 
@@ -36,4 +37,12 @@ def get_planner(name: str, **kwargs: Any) -> Any:
     return getattr(importlib.import_module(module), cls)(**kwargs)
 
 
-__all__ = ["PLANNER_NAMES", "balanced_partition", "get_planner", "partition_stc_paths", "stc_path"]
+__all__ = [
+    "PLANNER_NAMES",
+    "PlannerPolicy",
+    "Policy",
+    "balanced_partition",
+    "get_planner",
+    "partition_stc_paths",
+    "stc_path",
+]

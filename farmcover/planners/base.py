@@ -45,6 +45,10 @@ class Policy(Protocol):
         """``int64[B, k]`` actions for the sim's current state."""
 
 
+#: the name the design notes use for the protocol every planner implements
+PlannerPolicy = Policy
+
+
 # ------------------------------------------------------------------------------------- navigation
 
 

@@ -214,6 +214,62 @@ def _grow(
 
 
 @numba.njit(cache=True)
+def _locally_connected(
+    lab: NDArray[np.int32], x: int, ur: NDArray[np.int64], uc: NDArray[np.int64], nu: int
+) -> bool:
+    H, W = lab.shape
+    r0, r1, c0, c1 = ur[0], ur[0], uc[0], uc[0]
+    for q in range(nu):
+        r0 = min(r0, ur[q])
+        r1 = max(r1, ur[q])
+        c0 = min(c0, uc[q])
+        c1 = max(c1, uc[q])
+    r0 = max(r0 - 1, 0)
+    c0 = max(c0 - 1, 0)
+    r1 = min(r1 + 1, H - 1)
+    c1 = min(c1 + 1, W - 1)
+    h, w = r1 - r0 + 1, c1 - c0 + 1
+    inside = np.zeros((h, w), dtype=np.bool_)
+    for r in range(h):
+        for c in range(w):
+            inside[r, c] = lab[r0 + r, c0 + c] == x
+    for q in range(nu):
+        inside[ur[q] - r0, uc[q] - c0] = False
+    # donor cells 4-adjacent to the unit must all be reached from the first of them inside the window
+    need = np.zeros((h, w), dtype=np.bool_)
+    first = -1
+    for q in range(nu):
+        for d in range(4):
+            nr, nc = ur[q] + _DR[d] - r0, uc[q] + _DC[d] - c0
+            if 0 <= nr < h and 0 <= nc < w and inside[nr, nc]:
+                need[nr, nc] = True
+                if first < 0:
+                    first = nr * w + nc
+    if first < 0:
+        return False  # no donor neighbour: only the global test can tell (x would be the unit alone)
+    seen = np.zeros((h, w), dtype=np.bool_)
+    queue = np.empty(h * w, dtype=np.int64)
+    queue[0] = first
+    seen[first // w, first % w] = True
+    hd, tl = 0, 1
+    while hd < tl:
+        u = queue[hd]
+        hd += 1
+        r, c = u // w, u % w
+        for d in range(4):
+            nr, nc = r + _DR[d], c + _DC[d]
+            if 0 <= nr < h and 0 <= nc < w and inside[nr, nc] and not seen[nr, nc]:
+                seen[nr, nc] = True
+                queue[tl] = nr * w + nc
+                tl += 1
+    for r in range(h):
+        for c in range(w):
+            if need[r, c] and not seen[r, c]:
+                return False
+    return True
+
+
+@numba.njit(cache=True)
 def _connected_without(
     lab: NDArray[np.int32],
     x: int,
@@ -227,8 +283,14 @@ def _connected_without(
     mark: int,
     queue: NDArray[np.int64],
 ) -> bool:
-    """Whether region x stays 4-connected when the ``nu`` cells (ur, uc) leave it."""
+    """Whether region x stays 4-connected when the ``nu`` cells (ur, uc) leave it.
+
+    First a local test: if x's cells around the unit stay connected inside the unit's bounding box grown
+    by one cell, x stays connected (sufficient). Otherwise a breadth-first search over the whole region.
+    """
     H, W = lab.shape
+    if _locally_connected(lab, x, ur, uc, nu):
+        return True
     for q in range(nu):
         stamp[ur[q], uc[q]] = mark  # removed cells count as seen
     if stamp[seed_r, seed_c] == mark:
@@ -310,14 +372,17 @@ def _move_one(
     stamp: NDArray[np.int32],
     mark: int,
     queue: NDArray[np.int64],
-) -> int:
-    """Move one border unit of region x (at most ``max_cells`` cells) to neighbouring region y.
+    cand: NDArray[np.int64],
+    score: NDArray[np.int64],
+    amount: int,
+) -> tuple[int, int]:
+    """Move border units of region x (each at most ``max_cells`` cells) to neighbouring region y until
+    about ``amount`` cells moved, best candidates first.
 
-    Returns the number of cells moved (0 when no unit can move without disconnecting x)."""
+    Returns the number of cells moved (0 when no unit can move without disconnecting x) and the last
+    search mark used."""
     H, W = lab.shape
     # candidates: cells of x with a 4-neighbour in y, best (most y-ward) first
-    cand = np.empty(H * W, dtype=np.int64)
-    score = np.empty(H * W, dtype=np.int64)
     n = 0
     for r in range(H):
         for c in range(W):
@@ -331,14 +396,17 @@ def _move_one(
                     n += 1
                     break
     if n == 0:
-        return 0
+        return 0, mark
     order = np.argsort(score[:n], kind="mergesort")
     ur = np.empty(4, dtype=np.int64)
     uc = np.empty(4, dtype=np.int64)
     tried = 0
+    moved = 0
     for j in range(n):
         u = cand[order[j]]
         r, c = u // W, u % W
+        if lab[r, c] != x:
+            continue  # taken with an earlier unit
         nu = _unit_of(lab, r, c, oy, ox, mega, ur, uc)
         if nu > max_cells:
             nu = 1
@@ -349,7 +417,7 @@ def _move_one(
         if skip or nu >= size[x]:
             continue
         tried += 1
-        if tried > 64:
+        if tried > 64 + 4 * amount:
             break
         mark += 1
         if _connected_without(lab, x, ur, uc, nu, seed_r[x], seed_c[x], size[x], stamp, mark, queue):
@@ -357,8 +425,10 @@ def _move_one(
                 lab[ur[q], uc[q]] = y
             size[x] -= nu
             size[y] += nu
-            return nu
-    return 0
+            moved += nu
+            if moved >= amount:
+                break
+    return moved, mark
 
 
 @numba.njit(cache=True)
@@ -380,6 +450,8 @@ def _balance(
     k = size.shape[0]
     stamp = np.zeros((H, W), dtype=np.int32)
     queue = np.empty(H * W, dtype=np.int64)
+    cand = np.empty(H * W, dtype=np.int64)
+    score = np.empty(H * W, dtype=np.int64)
     mark = 0
     best = lab.copy()
     best_spread = 1e18
@@ -456,13 +528,30 @@ def _balance(
         # move along the chain, receiver end first so intermediate regions stay near their size
         # unit size limited by the imbalance so that a move never overshoots
         limit = max(1, int(worst / 2.0))
+        amount = min(limit, 32)  # re-score the border every 32 cells so regions stay compact
         ok = True
         for q in range(m - 1):
             y = chain[q]
             x = chain[q + 1]
-            mark += 1
-            got = _move_one(lab, size, x, y, dist, seed_r, seed_c, oy, ox, mega, limit, stamp, mark, queue)
-            mark += 70
+            got, mark = _move_one(
+                lab,
+                size,
+                x,
+                y,
+                dist,
+                seed_r,
+                seed_c,
+                oy,
+                ox,
+                mega,
+                limit,
+                stamp,
+                mark,
+                queue,
+                cand,
+                score,
+                amount,
+            )
             if got == 0:
                 stuck[x, y] = True
                 ok = False
@@ -554,7 +643,7 @@ def partition_stc_paths(free: BoolGrid, starts: Cells, *, prefer: str = "rows") 
     The walks together cover every free cell reachable from some start; walk i starts at ``starts[i]``.
     """
     free = np.ascontiguousarray(free, dtype=bool)
-    lab, seeds, _ = partition_with_seeds(free, starts)
+    lab, seeds, offset = partition_with_seeds(free, starts)
     s = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
     paths: list[Cells] = []
     for i in range(s.shape[0]):
@@ -564,7 +653,8 @@ def partition_stc_paths(free: BoolGrid, starts: Cells, *, prefer: str = "rows") 
         if not region.any():
             paths.append(np.array([start], dtype=np.int64))
             continue
-        walk = stc_path(region, seed, prefer=prefer)  # type: ignore[arg-type]
+        # regions follow the partition's mega-cell lattice: plan STC on the same one
+        walk = stc_path(region, seed, prefer=prefer, offset=offset)  # type: ignore[arg-type]
         if seed != start:
             lead = shortest_path(free, start, seed)
             assert lead is not None  # the seed lies in the start's component

@@ -52,7 +52,8 @@ def _best_offset(mask: BoolGrid) -> tuple[int, int]:
     for oy in (0, 1):
         for ox in (0, 1):
             p = _pad(mask, oy, ox)
-            n = p.reshape(p.shape[0] // 2, 2, p.shape[1] // 2, 2).sum(axis=(1, 3))
+            q = p.view(np.uint8)
+            n = q[0::2, 0::2] + q[0::2, 1::2] + q[1::2, 0::2] + q[1::2, 1::2]
             score = (int(((n > 0) & (n < 4)).sum()), int((n > 0).sum()))
             if best_score is None or score < best_score:
                 best, best_score = (oy, ox), score
@@ -144,8 +145,17 @@ def _walk(
     return out[:m]
 
 
-def _plan(mask: BoolGrid, start: tuple[int, int], prefer: str) -> Cells:
-    oy, ox = _best_offset(mask)
+def _plan(mask: BoolGrid, start: tuple[int, int], prefer: str, offset: tuple[int, int] | None) -> Cells:
+    # work on the bounding box of the cells to cover; the lattice offset follows the crop's origin
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    r0, c0 = int(rows[0]), int(cols[0])
+    mask = mask[r0 : int(rows[-1]) + 1, c0 : int(cols[-1]) + 1]
+    start = (start[0] - r0, start[1] - c0)
+    if offset is None:
+        oy, ox = _best_offset(mask)
+    else:
+        oy, ox = (offset[0] + r0) % 2, (offset[1] + c0) % 2
     p = _pad(mask, oy, ox)
     right, down = _tree_edges(p, prefer)
     nxt = _successors(right, down)
@@ -154,7 +164,7 @@ def _plan(mask: BoolGrid, start: tuple[int, int], prefer: str) -> Cells:
     s = (start[0] + oy) * W + (start[1] + ox)
     seq = _walk(nxt.ravel(), p.ravel(), s, 4 * n_nodes, W)
     seq -= np.array([oy, ox], dtype=np.int64)
-    return join_cells(mask, seq)
+    return join_cells(mask, seq) + np.array([r0, c0], dtype=np.int64)
 
 
 def stc_path(
@@ -162,6 +172,7 @@ def stc_path(
     start: tuple[int, int] | NDArray[np.int64],
     *,
     prefer: Prefer = "rows",
+    offset: tuple[int, int] | None = None,
 ) -> Cells:
     """A 4-connected walk from ``start`` covering every free cell reachable from it.
 
@@ -170,6 +181,9 @@ def stc_path(
         start: ``(row, col)`` of the first cell of the walk (must be free).
         prefer: tie-break of the spanning tree: ``"rows"`` (long east–west runs), ``"cols"``, ``"auto"``
             (plan both, keep the shorter walk, then the one with fewer turns) or ``"none"``.
+        offset: alignment of the 2×2 mega-cell lattice: cell ``(r, c)`` lies in mega-cell
+            ``((r + offset[0]) // 2, (c + offset[1]) // 2)``; the one of four with the fewest partial
+            mega-cells when omitted.
 
     Returns:
         ``int64[N, 2]`` cells ``(row, col)``; ``path[0] == start``. On grids made of whole free 2×2
@@ -182,9 +196,9 @@ def stc_path(
     r, c = _check_start(free, start)
     mask = reachable(free, (r, c))
     if prefer == "auto":
-        a = _plan(mask, (r, c), "rows")
-        b = _plan(mask, (r, c), "cols")
+        a = _plan(mask, (r, c), "rows", offset)
+        b = _plan(mask, (r, c), "cols", offset)
         return min((a, b), key=lambda p: (p.shape[0], count_turns(p)))
     if prefer not in ("rows", "cols", "none"):
         raise PlanningError(f"stc: prefer must be rows, cols, auto or none (got {prefer!r})")
-    return _plan(mask, (r, c), prefer)
+    return _plan(mask, (r, c), prefer, offset)
