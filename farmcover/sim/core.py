@@ -182,7 +182,8 @@ class Sim:
         if isinstance(self.clouds, GridClouds):
             self.clouds.set_starts(self.starts)
         need = max(self.clouds.rng_step, self.clouds.rng_reset, 1)
-        self.rng = BatchRng(B, block=max(4096, 4 * need))
+        # a block of at least 8 worst-case steps: refills stay rare, memory stays small (4 KiB per env)
+        self.rng = BatchRng(B, block=max(512, 8 * need))
         self._all = np.arange(B, dtype=np.int64)
         self._was_reset = False
 
