@@ -194,7 +194,7 @@ def _print_tables(results: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    console = Console(width=max(Console().width, 132))
     if "stc" in results:
         r = results["stc"]
         console.print(

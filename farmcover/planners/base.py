@@ -350,7 +350,7 @@ class PathFollower:
 
     name = "path-follower"
 
-    def __init__(self, patience: int = 6, horizon: int = 32) -> None:
+    def __init__(self, patience: int = 10, horizon: int = 32) -> None:
         self.patience = int(patience)
         self.nav = Navigator(horizon=horizon)
         self.paths: list[list[NDArray[np.int64]]] = []

@@ -88,7 +88,7 @@ class GuidedPlanner(PathFollower):
 
     def __init__(
         self,
-        patience: int = 6,
+        patience: int = 10,
         horizon: int = 32,
         decay: float = 0.85,
         length: int = 24,

@@ -84,7 +84,9 @@ class IslandsStcPlanner(PathFollower):
 
     name = "islands-stc"
 
-    def __init__(self, max_depth: int = 64, budget: int = 3000, patience: int = 6, horizon: int = 32) -> None:
+    def __init__(
+        self, max_depth: int = 64, budget: int = 3000, patience: int = 10, horizon: int = 32
+    ) -> None:
         super().__init__(patience=patience, horizon=horizon)
         self.max_depth = int(max_depth)
         self.budget = int(budget)
