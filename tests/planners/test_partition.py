@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 from planner_strategies import blob_field, grid_and_starts
 
 from farmcover.errors import PlanningError
@@ -86,3 +87,16 @@ def test_shared_start_gets_two_regions_and_a_lead_in() -> None:
 def test_bad_start() -> None:
     with pytest.raises(PlanningError, match=r"partition: start cell \[0, 9\] lies outside"):
         balanced_partition(np.ones((3, 3), bool), np.array([[0, 9]]))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(8, 24), st.integers(8, 24), st.integers(1, 6), st.integers(0, 10_000))
+def test_open_rectangles_balance_within_ten_percent(h: int, w: int, k: int, seed: int) -> None:
+    free = np.ones((h, w), dtype=bool)
+    cells = np.argwhere(free)
+    starts = cells[np.random.default_rng(seed).choice(len(cells), k, replace=False)]
+    lab = balanced_partition(free, starts)
+    sizes = np.bincount(lab.ravel(), minlength=k)
+    assert sizes.max() / sizes.min() <= 1.1
+    for i in range(k):
+        assert components(lab == i)[1] == 1
