@@ -188,16 +188,17 @@ def centre_mask(geom: Any, x0: float, y0: float, s: float, rows: int, cols: int)
     return out
 
 
-def fraction_map(geom: Any, x0: float, y0: float, s: float, rows: int, cols: int) -> NDArray[np.float32]:
+def fraction_map(
+    geom: Any, x0: float, y0: float, s: float, rows: int, cols: int, dtype: Any = np.float32
+) -> NDArray[Any]:
     """Exact share of each cell's area inside ``geom`` (0…1)."""
     import shapely
 
     out = np.zeros((rows, cols), dtype=np.float64)
     edges = _edges(shapely.orient_polygons(geom, exterior_cw=False))
-    if edges.shape[0] == 0:
-        return out.astype(np.float32)
-    _coverage(edges, float(x0), float(y0), float(s), rows, cols, out)
-    return np.clip(out, 0.0, 1.0).astype(np.float32)
+    if edges.shape[0]:
+        _coverage(edges, float(x0), float(y0), float(s), rows, cols, out)
+    return np.clip(out, 0.0, 1.0).astype(dtype, copy=False)
 
 
 def rasterize(
@@ -237,5 +238,5 @@ def rasterize(
     x0, y0 = b[0], b[3]
     if rule == "centre":
         return centre_mask(geom_m, x0, y0, cell_size_m, rows, cols), x0, y0
-    frac = fraction_map(geom_m, x0, y0, cell_size_m, rows, cols)
+    frac = fraction_map(geom_m, x0, y0, cell_size_m, rows, cols, dtype=np.float64)
     return frac >= (min_fraction - 1e-6), x0, y0

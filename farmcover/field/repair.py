@@ -77,7 +77,7 @@ def repair_polygonal(geom: Any, label: str) -> tuple[Any, list[str], float]:
     else:
         parts = _polygon_parts(work)
 
-    kept = [p for p in parts if not shapely.is_empty(p) and shapely.area(p) > 0.0]
+    kept = [p for p in parts if not _negligible(p)]
     if len(kept) < len(parts):
         notes.append(f"dropped {len(parts) - len(kept)} empty or zero-area part(s)")
     if not kept:
@@ -99,6 +99,17 @@ def repair_polygonal(geom: Any, label: str) -> tuple[Any, list[str], float]:
     if change > AREA_CHANGE_REPORTED:
         notes.append(f"area changed by {100 * change:.2f}% in repair")
     return out, notes, change
+
+
+def _negligible(geom: Any) -> bool:
+    """Empty, or an area below 1e-12 of the squared extent (a collapsed ring, a numerical sliver)."""
+    import shapely
+
+    if shapely.is_empty(geom):
+        return True
+    minx, miny, maxx, maxy = shapely.bounds(geom)
+    extent = max(maxx - minx, maxy - miny)
+    return bool(shapely.area(geom) <= 1e-12 * extent * extent)
 
 
 def _polygon_parts(geom: Any) -> list[Any]:

@@ -5,18 +5,23 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from farmcover.field.raster import fraction_map, rasterize
 from farmcover.field.repair import Dropped, repair_polygonal
 
 coord = st.floats(min_value=0.0, max_value=50.0, allow_nan=False, allow_infinity=False)
+# for rasterisation, vertices on a 1 cm lattice: with vertices 1e-38 apart GEOS's own overlay (the oracle
+# below) loses area that contains_xy still sees
+coord_cm = st.integers(min_value=0, max_value=5000).map(lambda v: v / 100.0)
+ring_cm = st.lists(st.tuples(coord_cm, coord_cm), min_size=3, max_size=9)
 ring = st.lists(st.tuples(coord, coord), min_size=3, max_size=9)
 
 
 @settings(max_examples=150, deadline=None)
 @given(shell=ring, hole=st.one_of(st.none(), ring))
+@example(shell=[(0.0, 0.0), (0.0, 2.2250738585072014e-308), (1.0, 0.0)], hole=None)  # a subnormal sliver
 def test_repair_gives_valid_polygonal_output(shell, hole) -> None:
     geom = shapely.Polygon(shell, [hole] if hole else None)
     try:
@@ -43,7 +48,7 @@ def _field(shell) -> object:
 
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(
-    shell=ring,
+    shell=ring_cm,
     cell=st.floats(min_value=0.5, max_value=6.0),
     rule=st.sampled_from(["centre", "fraction"]),
     min_fraction=st.floats(min_value=0.05, max_value=1.0),
@@ -60,8 +65,10 @@ def test_raster_cells_lie_in_field_and_area_matches(shell, cell, rule, min_fract
     inside = shapely.area(shapely.intersection(geom, boxes)) / (cell * cell)
     m = mask.ravel()
     if rule == "centre":
-        # every covered cell's centre is strictly inside the field
-        assert shapely.contains_xy(geom, xl[m] + cell / 2, yt[m] - cell / 2).all()
+        # every covered cell's centre (computed as FieldGrid.cell_to_xy does) is strictly inside the field
+        xc = x0 + (cols.ravel()[m] + 0.5) * cell
+        yc = y0 - (rows.ravel()[m] + 0.5) * cell
+        assert shapely.contains_xy(geom, xc, yc).all()
     else:
         assert (inside[m] >= min_fraction - 1e-6).all()
         assert (inside[~m] < min_fraction + 1e-6).all()
