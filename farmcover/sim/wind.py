@@ -180,9 +180,11 @@ class WindClouds(CloudModel):
         forward by one step at a time (counts down, the new last step painted, cells whose shadow just
         ended solved again); any other case is solved from scratch. Both give the same numbers.
         """
-        if self.stochastic:
-            return super().time_available(horizon, t)
         h = int(horizon)
+        if self.stochastic:
+            out = np.empty((self.B, self.H, self.W), dtype=np.int32)
+            _stochastic_ta(self.params, *self._state(), self.shadow, h, out)  # type: ignore[call-arg]
+            return out
         if h > self.cfg.forecast_horizon + 1:
             out = np.full((self.B, self.H, self.W), h, dtype=np.int32)
             _wind_ta(np.full(self.B, 2, dtype=np.int64), self.params, *self._state(), self.shadow, h, out)  # type: ignore[call-arg]
@@ -411,15 +413,8 @@ def _wind_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, 
 
 
 @numba.njit(cache=True)
-def _stochastic_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, out):
-    """Shadow probability: each ellipse at its expected centre, blurred by the spread of its centre.
-
-    After ``s`` steps a centre is Gaussian around the mean path with standard deviation
-    ``σ_s = σ_e / (1 − ρ) · sqrt(Σ_{m=1..s} (1 − ρ^m)²)`` per axis; a cell at signed distance ``d`` from
-    the outline (measured along the ray from the centre, positive inside) is in shadow with probability
-    ``Φ(d / σ_s)``; clouds are combined as independent: ``1 − Π (1 − P_k)``.
-    """
-    B, steps, H, W = out.shape
+def _drift_spread(p, steps):
+    """``σ_s`` (spread of a centre around its mean path) and the drift gain ``ρ(1 − ρ^s)/(1 − ρ)``."""
     rho = p[_RHO]
     sige = p[_SIGE]
     sig = np.zeros(steps + 1)
@@ -434,47 +429,130 @@ def _stochastic_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive,
             acc += float(s) ** 2
             sig[s] = sige * math.sqrt(acc)
             gain[s] = float(s)
-    for b in range(B):
-        vx = vel[b, 0]
-        vy = vel[b, 1]
-        for k in range(x0.shape[1]):
-            if not alive[b, k]:
+    return sig, gain
+
+
+@numba.njit(cache=True)
+def _blur_cloud(q, px, py, A, Bb, cth, sth, sg):
+    """Multiply the no-shadow probability ``q`` by ``1 − P`` of an ellipse whose centre is spread by ``sg``.
+
+    Tails beyond 4 ``sg`` are dropped: cells outside the ellipse grown by 4 ``sg`` on both axes are left
+    alone, cells inside the one shrunk by 4 ``sg`` are shadowed for sure (errors below 3e-5).
+    """
+    H, W = q.shape
+    ia = 1.0 / (A * A)
+    ib = 1.0 / (Bb * Bb)
+    if sg < 1e-9:  # no spread: the exact 0/1 test of the step
+        ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2)
+        ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2)
+        c0 = max(0, math.ceil(px - ex - 0.5 - 1e-9))
+        c1 = min(W - 1, math.floor(px + ex - 0.5 + 1e-9))
+        r0 = max(0, math.ceil(py - ey - 0.5 - 1e-9))
+        r1 = min(H - 1, math.floor(py + ey - 0.5 + 1e-9))
+        for r in range(r0, r1 + 1):
+            for c in range(c0, c1 + 1):
+                if _inside(c + 0.5, r + 0.5, px, py, ia, ib, cth, sth):
+                    q[r, c] = 0.0
+        return
+    ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2) + 4.0 * sg
+    ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2) + 4.0 * sg
+    c0 = max(0, math.ceil(px - ex - 0.5))
+    c1 = min(W - 1, math.floor(px + ex - 0.5))
+    r0 = max(0, math.ceil(py - ey - 0.5))
+    r1 = min(H - 1, math.floor(py + ey - 0.5))
+    scale = 1.0 / (sg * math.sqrt(2.0))
+    m = 4.0 * sg
+    oa = 1.0 / ((A + m) * (A + m))
+    ob = 1.0 / ((Bb + m) * (Bb + m))
+    core = min(A, Bb) > m
+    na = 1.0 / ((A - m) * (A - m)) if core else 0.0
+    nb = 1.0 / ((Bb - m) * (Bb - m)) if core else 0.0
+    for r in range(r0, r1 + 1):
+        dy = r + 0.5 - py
+        for c in range(c0, c1 + 1):
+            if q[r, c] == 0.0:
                 continue
-            A = a[b, k]
-            Bb = b_[b, k]
-            cth = ct[b, k]
-            sth = st[b, k]
-            ia = 1.0 / (A * A)
-            ib = 1.0 / (Bb * Bb)
-            for s in range(1, steps + 1):
-                px = x0[b, k] + (age[b, k] + s) * vx + ox[b, k] + dvx[b, k] * gain[s]
-                py = y0[b, k] + (age[b, k] + s) * vy + oy[b, k] + dvy[b, k] * gain[s]
-                sg = sig[s]
-                if sg < 1e-9:
-                    _paint_ellipse(out[b, s - 1], px, py, A, Bb, cth, sth)
-                    continue
-                ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2) + 4.0 * sg
-                ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2) + 4.0 * sg
-                c0 = max(0, math.ceil(px - ex - 0.5))
-                c1 = min(W - 1, math.floor(px + ex - 0.5))
-                r0 = max(0, math.ceil(py - ey - 0.5))
-                r1 = min(H - 1, math.floor(py + ey - 0.5))
-                scale = 1.0 / (sg * math.sqrt(2.0))
-                for r in range(r0, r1 + 1):
-                    dy = r + 0.5 - py
-                    for c in range(c0, c1 + 1):
-                        dx = c + 0.5 - px
-                        u = dx * cth + dy * sth
-                        w = dy * cth - dx * sth
-                        rn = math.sqrt(u * u * ia + w * w * ib)
-                        d = math.sqrt(dx * dx + dy * dy)
-                        rdir = d / rn if rn > 1e-12 else Bb
-                        # signed distance along the ray, less the curvature term σ²/(2 r) that keeps
-                        # the blurred shadow's area equal to the ellipse's (exact to first order for a disk)
-                        sd = rdir - d - sg * sg / (2.0 * rdir)
-                        prob = 0.5 * (1.0 + math.erf(sd * scale))
-                        o = out[b, s - 1, r, c]
-                        out[b, s - 1, r, c] = 1.0 - (1.0 - o) * (1.0 - prob)
+            dx = c + 0.5 - px
+            u = dx * cth + dy * sth
+            w = dy * cth - dx * sth
+            uu = u * u
+            ww = w * w
+            if uu * oa + ww * ob > 1.0:  # far outside
+                continue
+            if core and uu * na + ww * nb < 1.0:  # deep inside
+                q[r, c] = 0.0
+                continue
+            rn = math.sqrt(uu * ia + ww * ib)
+            d = math.sqrt(dx * dx + dy * dy)
+            rdir = d / rn if rn > 1e-12 else Bb
+            # signed distance along the ray, less the curvature term σ²/(2 r) that keeps the blurred
+            # shadow's area equal to the ellipse's (exact to first order for a disk)
+            z = (rdir - d - sg * sg / (2.0 * rdir)) * scale
+            if z > 4.0:  # Φ is 1 to within 1e-8
+                q[r, c] = 0.0
+            elif z > -4.0:
+                q[r, c] *= 0.5 * (1.0 - math.erf(z))
+
+
+@numba.njit(cache=True)
+def _stochastic_no_shadow(b, s, sig, gain, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, q):
+    """``q`` = probability that each cell of env ``b`` is not shadowed ``s`` steps ahead."""
+    q[:] = 1.0
+    vx = vel[b, 0]
+    vy = vel[b, 1]
+    for k in range(x0.shape[1]):
+        if alive[b, k]:
+            px = x0[b, k] + (age[b, k] + s) * vx + ox[b, k] + dvx[b, k] * gain[s]
+            py = y0[b, k] + (age[b, k] + s) * vy + oy[b, k] + dvy[b, k] * gain[s]
+            _blur_cloud(q, px, py, a[b, k], b_[b, k], ct[b, k], st[b, k], sig[s])
+
+
+@numba.njit(cache=True)
+def _stochastic_forecast(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, out):
+    """Shadow probability: each ellipse at its expected centre, blurred by the spread of its centre.
+
+    After ``s`` steps a centre is Gaussian around the mean path with standard deviation
+    ``σ_s = σ_e / (1 − ρ) · sqrt(Σ_{m=1..s} (1 − ρ^m)²)`` per axis; a cell at signed distance ``d`` from
+    the outline (measured along the ray from the centre, positive inside, local radius ``r``) is in shadow
+    with probability ``Φ((d − σ_s²/(2r)) / σ_s)``; clouds are combined as independent: ``1 − Π (1 − P_k)``.
+    """
+    B, steps, H, W = out.shape
+    sig, gain = _drift_spread(p, steps)
+    q = np.empty((H, W))
+    for b in range(B):
+        for s in range(1, steps + 1):
+            _stochastic_no_shadow(
+                b, s, sig, gain, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, q
+            )
+            for r in range(H):
+                for c in range(W):
+                    out[b, s - 1, r, c] = 1.0 - q[r, c]
+
+
+@numba.njit(cache=True)
+def _stochastic_ta(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, shadow, horizon, out):
+    """``floor(Σ_{s<horizon} Π_{j≤s} (1 − p_j))`` from the blurred forecast, without storing it."""
+    B, H, W = out.shape
+    sig, gain = _drift_spread(p, horizon - 1)
+    q = np.empty((H, W))
+    surv = np.empty((H, W))
+    total = np.empty((H, W))
+    for b in range(B):
+        for r in range(H):
+            for c in range(W):
+                surv[r, c] = 0.0 if shadow[b, r, c] else 1.0
+        total[:] = surv
+        for s in range(1, horizon):
+            _stochastic_no_shadow(
+                b, s, sig, gain, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, q
+            )
+            for r in range(H):
+                for c in range(W):
+                    surv[r, c] *= q[r, c]
+                    total[r, c] += surv[r, c]
+        for r in range(H):
+            for c in range(W):
+                out[b, r, c] = min(horizon, int(total[r, c] + 1e-9))
 
 
 @numba.njit(cache=True)
