@@ -179,6 +179,8 @@ class WindClouds(CloudModel):
         Within ``forecast_horizon + 1`` steps the result is exact, so it is kept per horizon and brought
         forward by one step at a time (counts down, the new last step painted, cells whose shadow just
         ended solved again); any other case is solved from scratch. Both give the same numbers.
+        ``stochastic``: ``floor(Σ_s Π_{j≤s} (1 − p_j))`` over the blurred forecast ``p`` (the expected first
+        shadowed step, capped at ``horizon``), computed without storing the forecast.
         """
         h = int(horizon)
         if self.stochastic:
