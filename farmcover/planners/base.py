@@ -110,9 +110,9 @@ def _arrivals(
     T = shade.shape[0]
     arr = np.full((H, W), UNREACHED, dtype=np.int32)
     done = np.zeros((H, W), dtype=np.bool_)
-    cap = 4 * H * W + 8
-    hk = np.empty(cap, dtype=np.int64)
-    hv = np.empty(cap, dtype=np.int64)
+    # the heap grows on demand: most searches stop after a few cells
+    hk = np.empty(256, dtype=np.int64)
+    hv = np.empty(256, dtype=np.int64)
     n = 0
     arr[sr, sc] = 0
     n = _heap_push(hk, hv, n, 0, sr * W + sc)
@@ -149,8 +149,13 @@ def _arrivals(
                 break
             if tau <= max_time and tau < arr[nr, nc]:
                 arr[nr, nc] = tau
-                if n < cap:
-                    n = _heap_push(hk, hv, n, tau, nr * W + nc)
+                if n >= hk.shape[0]:
+                    hk2 = np.empty(2 * hk.shape[0], dtype=np.int64)
+                    hv2 = np.empty(2 * hk.shape[0], dtype=np.int64)
+                    hk2[:n] = hk[:n]
+                    hv2[:n] = hv[:n]
+                    hk, hv = hk2, hv2
+                n = _heap_push(hk, hv, n, tau, nr * W + nc)
     return arr, goal_time
 
 
