@@ -313,6 +313,10 @@ class TrainingSection(StrictModel):
     activation: Literal["tanh", "relu"] = "tanh"
     #: use the STC guidance from the planners' guided mode in observations
     guidance: bool = True
+    #: potential-based shaping toward the guidance path while training only: overrides
+    #: ``rewards.guidance_shaping`` in the training envs (evaluations keep the scenario's rewards);
+    #: None keeps the scenario's
+    guidance_shaping: float | None = None
     curriculum: list[CurriculumStage] = []
     checkpoint_every: Annotated[int, Field(ge=1)] = 20_000
     keep_checkpoints: Annotated[int, Field(ge=1)] = 3

@@ -85,7 +85,7 @@ def ppo_kwargs(scenario: Scenario) -> dict[str, Any]:
     for key in ("learning_rate", "clip_range", "gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm"):
         if key in kwargs and not isinstance(kwargs[key], int | float):
             raise ScenarioError(f"{where}: training.ppo.{key}: must be a number (got {kwargs[key]!r})")
-    rw = scenario.rewards
+    rw = training_scenario(scenario).rewards
     if rw.guidance_shaping != 0.0 and "gamma" not in given:
         # potential-based shaping keeps optimal policies only with the learner's own discount (Ng et al. 1999)
         kwargs["gamma"] = rw.shaping_gamma
@@ -98,6 +98,14 @@ def ppo_kwargs(scenario: Scenario) -> dict[str, Any]:
             "potential-based shaping leaves the optimal policy unchanged only with PPO's own discount"
         )
     return kwargs
+
+
+def training_scenario(scenario: Scenario) -> Scenario:
+    """The scenario the training envs run: ``training.guidance_shaping`` (when set) replaces the rewards'."""
+    shaping = scenario.training.guidance_shaping
+    if shaping is None or shaping == scenario.rewards.guidance_shaping:
+        return scenario
+    return scenario.with_updates(rewards=scenario.rewards.model_copy(update={"guidance_shaping": shaping}))
 
 
 def ppo_gamma(scenario: Scenario) -> float:

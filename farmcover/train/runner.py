@@ -43,7 +43,7 @@ from farmcover.train.callbacks import MetricsLog, RunCallback
 from farmcover.train.checkpoints import list_checkpoints, load_newest, save_checkpoint, save_model_atomic
 from farmcover.train.curriculum import Stage, stages_of
 from farmcover.train.evaluation import TRAIN_EVAL_SEED, quick_evaluate
-from farmcover.train.model import build_ppo, ppo_kwargs
+from farmcover.train.model import build_ppo, ppo_kwargs, training_scenario
 from farmcover.train.vec import VecKind, make_vec_env
 
 
@@ -353,6 +353,7 @@ def train(
 
 
 def _make_env(scenario: Scenario, stage: Stage, seed: int, vec: VecKind) -> VecEnv:
+    scenario = training_scenario(scenario)
     clouds = None if stage.clouds == scenario.clouds else stage.clouds
     env = make_vec_env(scenario, scenario.training.n_envs, seed, vec=vec, clouds=clouds)
     return VecMonitor(env)

@@ -84,3 +84,16 @@ def test_shaping_takes_ppo_discount(make_scenario, tiny_yaml: str) -> None:
         ScenarioError, match=r"rewards\.shaping_gamma \(0\.9\) differs from training\.ppo\.gamma"
     ):
         ppo_kwargs(make_scenario(clash))
+
+
+def test_training_only_shaping_override(make_scenario, tiny_yaml: str) -> None:
+    from farmcover.train.model import training_scenario
+
+    sc = make_scenario(tiny_yaml.replace("training:\n", "training:\n  guidance_shaping: 0.5\n"))
+    assert training_scenario(sc).rewards.guidance_shaping == 0.5
+    assert sc.rewards.guidance_shaping == 0.0  # evaluations keep the scenario's rewards
+    with pytest.raises(
+        ScenarioError, match=r"rewards\.shaping_gamma \(0\.99\) differs from training\.ppo\.gamma \(0\.95\)"
+    ):
+        ppo_kwargs(sc)
+    assert training_scenario(make_scenario(tiny_yaml)).rewards.guidance_shaping == 0.0

@@ -64,6 +64,7 @@ def test_short_run_learns_to_beat_random(tiny, tmp_path: Path) -> None:
     for name in ("scenario.yaml", "run.json", "state.json", "metrics.csv", "model.zip", "eval.json"):
         assert (run / name).is_file(), name
     assert (run / "learning_curve.png").stat().st_size > 1000
+    assert (run / "eval.gif").read_bytes()[:6] == b"GIF89a"
     assert list((run / "tb").rglob("events.out.tfevents.*"))
     info = json.loads((run / "run.json").read_text())
     assert (
