@@ -16,6 +16,11 @@ clouds:
 observation:
   preset: egocentric
 training:
-  timesteps: 1000000
+  timesteps: 800000
   quick_timesteps: 200000
-  n_envs: 16
+  n_envs: 32
+  ppo: {n_steps: 128, batch_size: 1024, n_epochs: 4, learning_rate: 0.0005, gamma: 0.99, ent_coef: 0.01}
+  # potential-based shaping toward the STC guidance path while training (docs/training.md)
+  guidance_shaping: 1.0
+  checkpoint_every: 50000
+  eval_every: 50000
