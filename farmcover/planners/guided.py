@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -81,6 +82,45 @@ def plan_remaining(
     return walks
 
 
+@numba.njit(cache=True)
+def _walk_state(
+    cat: NDArray[np.int64],
+    off: NDArray[np.int64],
+    ptr: NDArray[np.int64],
+    covered: NDArray[np.bool_],
+    plain: NDArray[np.bool_],
+    weights: NDArray[np.float32],
+    out: NDArray[np.float32],
+    write: bool,
+) -> NDArray[np.int64]:
+    """For every drone i with ``plain[i]`` (no deferred cells): move ``ptr[i]`` past covered cells, count the
+    uncovered cells left on its walk and, with ``write``, put the guidance weights of the next
+    ``len(weights)`` distinct uncovered cells into ``out[i]``. Returns the counts (−1 for other drones)."""
+    k = ptr.shape[0]
+    rem = np.full(k, -1, dtype=np.int64)
+    L = weights.shape[0]
+    for i in range(k):
+        if not plain[i]:
+            continue
+        a, b = off[i], off[i + 1]
+        j = a + ptr[i]
+        while j < b and covered[cat[j, 0], cat[j, 1]]:
+            j += 1
+        ptr[i] = j - a
+        n = 0
+        m = 0
+        for q in range(j, b):
+            r, c = cat[q, 0], cat[q, 1]
+            if covered[r, c]:
+                continue
+            n += 1
+            if write and m < L and out[i, r, c] == 0.0:
+                out[i, r, c] = weights[m]
+                m += 1
+        rem[i] = n
+    return rem
+
+
 class GuidedPlanner(PathFollower):
     """``guided``: event-driven partition + STC; also the guidance provider of the observations."""
 
@@ -105,6 +145,10 @@ class GuidedPlanner(PathFollower):
         self.imbalance_slack = int(imbalance_slack)
         self.min_interval = int(min_interval)
         self._seen_t: NDArray[np.int64] = np.zeros(0, np.int64)
+        self._cat: list[tuple[NDArray[np.int64], NDArray[np.int64]]] = []
+        self._dirty: NDArray[np.bool_] = np.zeros(0, dtype=bool)
+        self._weights: NDArray[np.float32] = np.zeros(0, np.float32)
+        self._dummy: NDArray[np.float32] = np.zeros((16, 1, 1), np.float32)
         self._last_plan: NDArray[np.int64] = np.zeros(0, np.int64)
         #: number of re-plans per env since its reset (for tests and tuning)
         self.replans: NDArray[np.int64] = np.zeros(0, np.int64)
@@ -117,12 +161,64 @@ class GuidedPlanner(PathFollower):
             self._seen_t = np.full(sim.B, -1, np.int64)
             self._last_plan = np.zeros(sim.B, np.int64)
             self.replans = np.zeros(sim.B, np.int64)
+            self._dirty = np.ones(sim.B, dtype=bool)
             env_ids = None
         super().reset(sim, env_ids)
         for b in _envs(sim, env_ids):
+            self._dirty[b] = True
             self._seen_t[b] = int(sim.t[b])
             self._last_plan[b] = int(sim.t[b])
             self.replans[b] = 0
+
+    def _concat(self, b: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Env b's walks as one array plus offsets (rebuilt when the walks change)."""
+        while len(self._cat) < len(self.paths):
+            self._cat.append((np.zeros((0, 2), np.int64), np.zeros(1, np.int64)))
+        cat, off = self._cat[b]
+        if self._dirty[b]:
+            paths = self.paths[b]
+            lens = np.array([len(p) for p in paths], dtype=np.int64)
+            cat = np.ascontiguousarray(np.concatenate(paths)) if lens.sum() else np.zeros((0, 2), np.int64)
+            off = np.concatenate([[0], np.cumsum(lens)]).astype(np.int64)
+            self._cat[b] = (cat, off)
+            self._dirty[b] = False
+        return cat, off
+
+    def _state(self, sim: Any, b: int, out: NDArray[np.float32] | None) -> list[int]:
+        """Remaining uncovered cells per drone of env b (pointers advanced); guidance into ``out``."""
+        cat, off = self._concat(b)
+        plain = np.array([not d for d in self.deferred[b]], dtype=bool)
+        if self._weights.shape[0] != self.length:
+            self._weights = (self.decay ** np.arange(self.length)).astype(np.float32)
+        rem = _walk_state(
+            cat, off, self.ptr[b], sim.covered[b], plain, self._weights,
+            out if out is not None else self._dummy, out is not None,
+        )  # fmt: skip
+        res = [int(x) for x in rem]
+        if plain.all():
+            return res
+        for i in np.flatnonzero(~plain).tolist():
+            self.next_target(sim, b, i)
+            res[i] = self._remaining(sim, b, i)
+            if out is not None:
+                self._write_slow(sim, b, i, out[i])
+        return res
+
+    def _write_slow(self, sim: Any, b: int, i: int, g: NDArray[np.float32]) -> None:
+        rest = self.paths[b][i][int(self.ptr[b][i]) :]
+        if not len(rest):
+            return
+        cov = sim.covered[b]
+        todo = rest[~cov[rest[:, 0], rest[:, 1]]]
+        skip = self.deferred[b][i]
+        keep = [j for j in range(len(todo)) if (int(todo[j, 0]), int(todo[j, 1])) not in skip]
+        todo = todo[keep][: self.length * 4]
+        if not len(todo):
+            return
+        _, first = np.unique(todo[:, 0] * sim.W + todo[:, 1], return_index=True)
+        todo = todo[np.sort(first)][: self.length]
+        w = (self.decay ** np.arange(len(todo))).astype(np.float32)
+        g[todo[:, 0], todo[:, 1]] = np.maximum(g[todo[:, 0], todo[:, 1]], w)
 
     def _remaining(self, sim: Any, b: int, i: int) -> int:
         path = self.paths[b][i]
@@ -143,16 +239,14 @@ class GuidedPlanner(PathFollower):
         left = int(sim.n_free - sim.n_covered[b])
         if left == 0:
             return False
-        rem = []
-        for i in range(k):
-            self.next_target(sim, b, i)  # moves the pointer past covered cells
-            rem.append(self._remaining(sim, b, i))
+        rem = self._state(sim, b, None)  # moves the pointers past covered cells
         exhausted = min(rem) == 0 and left > 0
         blocked = any(len(d) >= self.blocked_events for d in self.deferred[b])
         unbalanced = k > 1 and max(rem) > self.imbalance * min(rem) + self.imbalance_slack
         if not (exhausted or blocked or unbalanced):
             return False
         self.paths[b] = plan_remaining(sim.free, sim.covered[b], sim.pos[b])
+        self._dirty[b] = True
         self.ptr[b] = np.zeros(k, np.int64)
         self.deferred[b] = [set() for _ in range(k)]
         self._last_plan[b] = t
@@ -183,20 +277,6 @@ class GuidedPlanner(PathFollower):
         if len(self.paths) != sim.B:
             self.reset(sim)
         g = np.zeros((sim.B, sim.k, sim.H, sim.W), dtype=np.float32)
-        weights = self.decay ** np.arange(self.length, dtype=np.float32)
         for b in range(sim.B):
-            cov = sim.covered[b]
-            for i in range(sim.k):
-                self.next_target(sim, b, i)
-                rest = self.paths[b][i][int(self.ptr[b][i]) :]
-                if not len(rest):
-                    continue
-                # the next `length` uncovered cells of the walk, nearest first
-                todo = rest[~cov[rest[:, 0], rest[:, 1]]][: self.length * 2]
-                if not len(todo):
-                    continue
-                _, first = np.unique(todo[:, 0] * sim.W + todo[:, 1], return_index=True)
-                todo = todo[np.sort(first)][: self.length]
-                w = weights[: len(todo)]
-                g[b, i, todo[:, 0], todo[:, 1]] = np.maximum(g[b, i, todo[:, 0], todo[:, 1]], w)
+            self._state(sim, b, g[b])
         return g
