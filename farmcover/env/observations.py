@@ -244,6 +244,7 @@ def _egocentric_env(
     pos: np.ndarray,  # int64[B, k, 2]
     half: int,
     ranges: np.ndarray,  # int64[4, o]: row_lo, row_hi, col_lo, col_hi of each overview pixel
+    cell_pix: np.ndarray,  # int64[2, max(H, W)]: the pixel row of each grid row, the pixel col of each col
     win: np.ndarray,  # C-contiguous [n, k, Cw, w, w] (float32 or uint8)
     ov: np.ndarray,  # C-contiguous [n, k, Co, o, o]; may be ``win`` itself (image layout)
     ov_ch0: int,  # first overview channel in ``ov``
@@ -260,13 +261,26 @@ def _egocentric_env(
     # overview channels shared by every drone of the env: written for drone 0, copied to the others
     ov0 = ov[j, 0]
     acc = np.zeros((3, o, o), np.float32)
+    n_rows, n_cols = free.shape
+    if n_rows >= o and n_cols >= o:
+        # the pixels partition the grid: one pass over the cells (cell_pix maps a row / col to its pixel)
+        for r in range(n_rows):
+            pi = cell_pix[0, r]
+            for c in range(n_cols):
+                pj = cell_pix[1, c]
+                acc[0, pi, pj] += free[r, c]
+                acc[1, pi, pj] += cov_b[r, c]
+                acc[2, pi, pj] += sh_b[r, c]
+    else:
+        for pi in range(o):
+            for pj in range(o):
+                for r in range(row_lo[pi], row_hi[pi]):
+                    for c in range(col_lo[pj], col_hi[pj]):
+                        acc[0, pi, pj] += free[r, c]
+                        acc[1, pi, pj] += cov_b[r, c]
+                        acc[2, pi, pj] += sh_b[r, c]
     for pi in range(o):
         for pj in range(o):
-            for r in range(row_lo[pi], row_hi[pi]):
-                for c in range(col_lo[pj], col_hi[pj]):
-                    acc[0, pi, pj] += free[r, c]
-                    acc[1, pi, pj] += cov_b[r, c]
-                    acc[2, pi, pj] += sh_b[r, c]
             inv = scale / ((row_hi[pi] - row_lo[pi]) * (col_hi[pj] - col_lo[pj]))
             for ch in range(3):
                 ov0[ov_ch0 + ch, pi, pj] = acc[ch, pi, pj] * inv + bias
@@ -318,6 +332,7 @@ def _egocentric_serial(
     ids,
     half,
     ranges,
+    cell_pix,
     win,
     ov,
     ov_ch0,
@@ -339,6 +354,7 @@ def _egocentric_serial(
             pos,
             half,
             ranges,
+            cell_pix,
             win,
             ov,
             ov_ch0,
@@ -425,6 +441,12 @@ class ObservationBuilder:
         self.n_overview_channels = len(OVERVIEW_CHANNELS)
         self.dtype = np.uint8 if cfg.dtype == "uint8" else np.float32
         self._ranges = np.stack([*_block_ranges(self.H, o), *_block_ranges(self.W, o)])
+        # pixel of each grid row / col when the pixels partition the grid (H, W ≥ overview)
+        n = max(self.H, self.W)
+        self._cell_pix = np.zeros((2, n), np.int64)
+        for axis, size in ((0, self.H), (1, self.W)):
+            lo = self._ranges[2 * axis]
+            self._cell_pix[axis, :size] = np.searchsorted(lo, np.arange(size), side="right") - 1
         n_win = self.n_window_channels * w * w
         n_ov = self.n_overview_channels * o * o
         if cfg.layout == "image":
@@ -513,7 +535,7 @@ class ObservationBuilder:
             ov_ch0 = 0
         _egocentric_serial(
             self.free, sim.covered, sim.shadow, ta, prob, ta_inv, guid, bool(cfg.guidance), sim.pos, ids,
-            w // 2, self._ranges, win, ov, ov_ch0, scale, bias,
+            w // 2, self._ranges, self._cell_pix, win, ov, ov_ch0, scale, bias,
         )  # fmt: skip
         if not image:
             nw = cw * w * w
