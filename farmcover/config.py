@@ -196,7 +196,9 @@ class CloudsSection(StrictModel):
     #: target fraction of the field in shadow
     shadow_fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = 0.2
     #: shadow semi-major axis range in metres, scaled down to the field when it is small
-    radius_m: tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]] = (300.0, 1500.0)
+    #: (default fitted to the HOPE-Melpitz 1 Hz irradiance hour, see docs/shadows.md: KS of shadow durations
+    #: 0.53 with the literature's 300–1500 m cumulus radii, 0.15 with 25–250 m)
+    radius_m: tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]] = (25.0, 250.0)
     #: ratio of minor to major axis range
     aspect: tuple[Annotated[float, Field(gt=0, le=1)], Annotated[float, Field(gt=0, le=1)]] = (0.5, 1.0)
     #: ``stochastic``: standard deviation of each cloud's random velocity drift around the wind, m/s
