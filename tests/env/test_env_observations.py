@@ -151,3 +151,19 @@ def test_observations_always_inside_their_space(preset: str, clouds: str, obs: d
         if ended.size:
             o[ended] = core.reset(env_ids=ended)
     assert all(space.contains(o[b, i]) for b in range(6) for i in range(3))
+
+
+def test_default_guidance_comes_from_the_guided_planner() -> None:
+    from farmcover.env.guidance import PlannerGuidance, guided_planner_available
+
+    if not guided_planner_available():
+        pytest.skip("farmcover.planners.guided is not importable")
+    sc = scenario(rows=6, cols=6, k=2, clouds="none", observation={"window": 5, "overview": 5})
+    core = EnvCore(sc, 2)
+    assert isinstance(core.obs.guidance, PlannerGuidance)
+    obs = core.reset(seeds=[0, 1])
+    g = obs[:, :, 5]  # own guidance channel
+    assert g.max() == pytest.approx(1.0)  # the next path cell is next to the drone, inside the window
+    assert ((g > 0) <= (obs[:, :, 0] > 0)).all()  # guidance only on field cells
+    off = EnvCore(sc.with_updates(training=sc.training.model_copy(update={"guidance": False})), 2)
+    assert off.reset(seeds=[0, 1])[:, :, 5].max() == 0.0
