@@ -56,5 +56,67 @@ def shadows(
     run(out, json_out=as_json, seeds=range(seeds), do_tune=not no_tune)
 
 
+def _planner_list(text: str | None) -> list[str] | None:
+    return [p.strip() for p in text.split(",") if p.strip()] if text else None
+
+
+@benchmark_app.command("study")
+def study(
+    episodes: int = typer.Option(1000, "--episodes", min=1, help="Evaluation episodes per method and task."),
+    seed: int = typer.Option(0, "--seed", help="First seed (episodes use seed, seed+1, ...)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the results as one JSON object."),
+    out: str | None = typer.Option(None, "--out", help="Write study.json and study.md into this folder."),
+    policy_dir: str = typer.Option("policies", "--policy-dir", help="Folder of <scenario stem>/model.zip."),
+    planners: str | None = typer.Option(None, "--planners", help="Comma-separated planners (default all)."),
+    multi: bool = typer.Option(True, "--multi/--no-multi", help="Also play the multi-drone tasks."),
+    multi_episodes: int | None = typer.Option(
+        None, "--multi-episodes", min=1, help="Episodes per multi-drone row (default --episodes)."
+    ),
+) -> None:
+    """The source study's 6×6 experiments (Table 4.1) beside every planner and the shipped policies."""
+    from farmcover.benchmark.study import results_markdown, run_study, write_results
+
+    def say(line: str) -> None:
+        typer.echo(line, err=True)
+
+    results = run_study(
+        episodes,
+        seed,
+        planners=_planner_list(planners),
+        policy_dir=policy_dir,
+        multi=multi,
+        multi_episodes=multi_episodes,
+        progress=say,
+    )
+    if out:
+        for p in write_results(results, out, "study"):
+            say(f"wrote {p}")
+    typer.echo(json.dumps(results, default=str) if as_json else results_markdown(results))
+
+
+@benchmark_app.command("fields")
+def fields(
+    episodes: int = typer.Option(100, "--episodes", min=1, help="Evaluation episodes per method and case."),
+    seed: int = typer.Option(0, "--seed", help="First seed (episodes use seed, seed+1, ...)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the results as one JSON object."),
+    out: str | None = typer.Option(None, "--out", help="Write fields.json and fields.md into this folder."),
+    policy_dir: str = typer.Option("policies", "--policy-dir", help="Folder of <scenario stem>/model.zip."),
+    planners: str | None = typer.Option(None, "--planners", help="Comma-separated planners (default all)."),
+) -> None:
+    """Real fields (scenarios/fields_bench): 2 and 4 drones, wind and stochastic shadows, every planner."""
+    from farmcover.benchmark.fields import results_markdown, run_fields, write_results
+
+    def say(line: str) -> None:
+        typer.echo(line, err=True)
+
+    results = run_fields(
+        episodes, seed, planners=_planner_list(planners), policy_dir=policy_dir, progress=say
+    )
+    if out:
+        for p in write_results(results, out, "fields"):
+            say(f"wrote {p}")
+    typer.echo(json.dumps(results, default=str) if as_json else results_markdown(results))
+
+
 def register(app: typer.Typer) -> None:
     app.add_typer(benchmark_app, name="benchmark")

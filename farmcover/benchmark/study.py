@@ -1,0 +1,358 @@
+"""``farmcover benchmark study``: the source study's 6×6 experiments, its Table 4.1 beside farmcover's.
+
+The study trained a shared PPO policy (two layers of 64 tanh units) on a 6×6 grid with one UAV, the
++10 / −1 / −0.1·W reward and single-cell obstacles doing a uniform random walk at half the drone speed.
+It does not state the obstacle count; its static minimum of 32 steps on 36 cells implies K = 3, used here.
+
+Tasks (scenario files under ``scenarios/``):
+
+``static``  ``study_6x6_static_blocked.yaml``: the three obstacles are cells outside the field (33 cells,
+            lower bound 32; a checkerboard parity argument raises it to 33 for this layout).
+``moving``  ``study_6x6_moving.yaml``: K = 3 moving obstacles, ``study`` observations.
+``memory``  ``study_6x6_memory.yaml``: the same task, ``study_memory`` observations (one-step forecast).
+``guided``  ``study_6x6_guided.yaml``: the same task, ``study_guided`` observations (STC guidance).
+
+``memory`` and ``guided`` change only what a learned policy observes: the simulator, its random streams
+and so every episode are those of ``moving``, and planners (which read the simulator) play them exactly as
+they play ``moving``. Their planner rows are therefore measured once, on ``moving``.
+
+Every method plays the same episodes: episode ``e`` is reset with seed ``seed + e``
+(:func:`farmcover.evaluate.rollout`). Learned policies come from ``<policy_dir>/<scenario stem>/model.zip``
+when that file exists (weights-only loading, deterministic actions).
+
+The multi-drone part plays the moving-obstacle task on the 6×6 grid and on a 16×16 grid (21 obstacles,
+the study's density) with 2 and 4 drones, and reports makespan against the lower bound
+``ceil((free − k) / k)``.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from farmcover.config import load_scenario
+from farmcover.errors import FarmcoverError
+
+#: the study's Table 4.1: mean, min, max, std of the steps to complete coverage
+STUDY_PUBLISHED: dict[str, dict[str, float]] = {
+    "static": {"mean": 36.934, "min": 32, "max": 47, "std": 2.890},
+    "moving": {"mean": 65.147, "min": 37, "max": 205, "std": 21.314},
+    "memory": {"mean": 65.760, "min": 38, "max": 237, "std": 22.340},
+    "guided": {"mean": 70.548, "min": 37, "max": 308, "std": 26.823},
+}
+
+#: task name -> scenario file stem
+STUDY_TASKS: dict[str, str] = {
+    "static": "study_6x6_static_blocked",
+    "moving": "study_6x6_moving",
+    "memory": "study_6x6_memory",
+    "guided": "study_6x6_guided",
+}
+#: tasks whose planner rows are measured on another task's episodes (identical simulator and seeds)
+PLANNERS_FROM: dict[str, str] = {"memory": "moving", "guided": "moving"}
+
+#: multi-drone scenario stems
+MULTI_TASKS: tuple[str, ...] = (
+    "study_6x6_moving_2drones",
+    "study_6x6_moving_4drones",
+    "study_16x16_moving_2drones",
+    "study_16x16_moving_4drones",
+)
+
+#: targets of the benchmark (steps; ratios to the lower bound)
+TARGETS = {
+    "moving_best": {"mean": 39.0, "max": 63, "std": 5.0, "completion_rate": 1.0},
+    "moving_learned": {"mean": 44.0, "max": 77, "std": 7.0, "completion_rate": 1.0},
+    "static_mean": 1.05 * 35,
+    "multi_ratio": 1.2,
+}
+
+#: keys kept from :func:`farmcover.evaluate.summarize` for each row
+ROW_KEYS = (
+    "episodes",
+    "completion_rate",
+    "steps_mean",
+    "steps_min",
+    "steps_max",
+    "steps_std",
+    "lower_bound_mean",
+    "ratio_to_lower_bound_mean",
+    "revisits_mean",
+    "collisions_mean",
+    "shadow_hits_mean",
+    "coverage_mean",
+    "wall_s_per_episode",
+)
+
+
+def scenarios_dir() -> Path:
+    """The repository's ``scenarios/`` folder (next to the package)."""
+    return Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def _row(summary: dict[str, Any], wall_s: float) -> dict[str, Any]:
+    row = {k: summary.get(k) for k in ROW_KEYS}
+    row["ratio_max"] = (
+        row["steps_max"] / row["lower_bound_mean"]
+        if row["steps_max"] is not None and row["lower_bound_mean"]
+        else None
+    )
+    row["wall_s"] = round(wall_s, 3)
+    return row
+
+
+def evaluate_method(
+    scenario: Any,
+    method: str,
+    episodes: int,
+    seed: int,
+    policy_path: Path | None = None,
+    *,
+    grid: Any = None,
+    batch: int = 256,
+) -> dict[str, Any]:
+    """One row: planner ``method`` (or the learned policy at ``policy_path``) on ``episodes`` seeds."""
+    from farmcover.evaluate import rollout, summarize
+
+    if policy_path is not None:
+        from farmcover.train import LearnedPolicy
+
+        policy: Any = LearnedPolicy.from_file(scenario, policy_path)
+    else:
+        from farmcover.planners import get_planner
+
+        policy = get_planner(method)
+    t0 = time.perf_counter()
+    eps = rollout(scenario, policy, episodes, seed=seed, batch=min(batch, episodes), grid=grid)
+    return _row(summarize(eps), time.perf_counter() - t0)
+
+
+def _policy_for(policy_dir: Path | None, stem: str) -> Path | None:
+    if policy_dir is None:
+        return None
+    p = policy_dir / stem / "model.zip"
+    return p if p.is_file() else None
+
+
+def best_row(rows: dict[str, dict[str, Any]], *, learned: bool | None = None) -> str | None:
+    """The method with full completion first, then the lowest mean steps (``learned`` filters by kind)."""
+    names = [
+        n
+        for n, r in rows.items()
+        if r.get("steps_mean") is not None and (learned is None or n.startswith("ppo") == learned)
+    ]
+    if not names:
+        return None
+    return min(names, key=lambda n: (-rows[n]["completion_rate"], rows[n]["steps_mean"]))
+
+
+def run_study(
+    episodes: int = 1000,
+    seed: int = 0,
+    *,
+    planners: Sequence[str] | None = None,
+    policy_dir: str | Path | None = "policies",
+    tasks: Sequence[str] | None = None,
+    multi: bool = True,
+    multi_tasks: Sequence[str] | None = None,
+    multi_episodes: int | None = None,
+    scenario_dir: str | Path | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Play the study's tasks (and the multi-drone ones) with every planner and the shipped policies.
+
+    Args:
+        episodes: evaluation episodes per method and task (seeds ``seed .. seed + episodes − 1``).
+        seed: first seed.
+        planners: planner names (all of ``PLANNER_NAMES`` when None).
+        policy_dir: folder holding ``<scenario stem>/model.zip`` learned policies (None: planners only).
+        tasks: study tasks to play (all of ``STUDY_TASKS`` when None).
+        multi: also play the multi-drone tasks.
+        multi_tasks: multi-drone scenario stems (``MULTI_TASKS`` when None).
+        multi_episodes: episodes per multi-drone row (``episodes`` when None).
+        scenario_dir: where the scenario files are (the repository's ``scenarios/`` when None).
+        progress: called with one line per finished row.
+
+    Returns:
+        A JSON-ready dict: ``meta``, ``study`` (task -> published values, scenario, rows) and ``multi``
+        (scenario stem -> lower bound, rows).
+    """
+    from farmcover.planners import PLANNER_NAMES
+
+    if episodes < 1:
+        raise FarmcoverError(f"--episodes must be at least 1 (got {episodes})")
+    names = list(planners) if planners is not None else list(PLANNER_NAMES)
+    for n in names:
+        if n not in PLANNER_NAMES:
+            raise FarmcoverError(f"unknown planner {n!r}; choose from {', '.join(PLANNER_NAMES)}")
+    chosen = list(tasks) if tasks is not None else list(STUDY_TASKS)
+    for t in chosen:
+        if t not in STUDY_TASKS:
+            raise FarmcoverError(f"unknown study task {t!r}; choose from {', '.join(STUDY_TASKS)}")
+    sdir = Path(scenario_dir) if scenario_dir is not None else scenarios_dir()
+    pdir = Path(policy_dir) if policy_dir is not None else None
+    say = progress or (lambda _line: None)
+    t_start = time.perf_counter()
+
+    study: dict[str, Any] = {}
+    for task in chosen:
+        stem = STUDY_TASKS[task]
+        path = sdir / f"{stem}.yaml"
+        sc = load_scenario(path)
+        rows: dict[str, dict[str, Any]] = {}
+        pol = _policy_for(pdir, stem)
+        if pol is not None:
+            rows["ppo"] = evaluate_method(sc, "ppo", episodes, seed, policy_path=pol)
+            rows["ppo"]["policy"] = str(pol)
+            say(_line(task, "ppo", rows["ppo"]))
+        source = PLANNERS_FROM.get(task)
+        if source is None or source not in chosen:
+            for n in names:
+                rows[n] = evaluate_method(sc, n, episodes, seed)
+                say(_line(task, n, rows[n]))
+            planners_on = task
+        else:
+            for n in names:
+                rows[n] = dict(study[source]["rows"][n])
+            planners_on = source
+        study[task] = {
+            "scenario": str(path),
+            "scenario_digest": sc.digest(),
+            "published": STUDY_PUBLISHED[task],
+            "planners_measured_on": planners_on,
+            "rows": rows,
+            "best": best_row(rows),
+            "best_learned": best_row(rows, learned=True),
+        }
+
+    multi_out: dict[str, Any] = {}
+    if multi:
+        m_eps = multi_episodes if multi_episodes is not None else episodes
+        for stem in multi_tasks if multi_tasks is not None else MULTI_TASKS:
+            path = sdir / f"{stem}.yaml"
+            sc = load_scenario(path)
+            rows = {}
+            pol = _policy_for(pdir, stem)
+            if pol is not None:
+                rows["ppo"] = evaluate_method(sc, "ppo", m_eps, seed, policy_path=pol)
+                say(_line(stem, "ppo", rows["ppo"]))
+            for n in names:
+                rows[n] = evaluate_method(sc, n, m_eps, seed)
+                say(_line(stem, n, rows[n]))
+            best = best_row(rows)
+            multi_out[stem] = {
+                "scenario": str(path),
+                "scenario_digest": sc.digest(),
+                "drones": sc.fleet.count,
+                "lower_bound": rows[names[0]]["lower_bound_mean"] if names else None,
+                "rows": rows,
+                "best": best,
+            }
+
+    return {
+        "meta": {
+            "episodes": episodes,
+            "multi_episodes": (multi_episodes if multi_episodes is not None else episodes) if multi else 0,
+            "seed": seed,
+            "seeds": f"{seed}..{seed + episodes - 1}",
+            "planners": names,
+            "policy_dir": str(pdir) if pdir is not None else None,
+            "wall_s": round(time.perf_counter() - t_start, 1),
+            "cpu_count": os.cpu_count(),
+            "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+            "python": platform.python_version(),
+        },
+        "study": study,
+        "multi": multi_out,
+    }
+
+
+def _fmt(v: Any, nd: int = 2) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.{nd}f}"
+    return str(v)
+
+
+def _line(task: str, name: str, r: dict[str, Any]) -> str:
+    return (
+        f"{task:28s} {name:14s} completion {r['completion_rate']:.3f}  mean {_fmt(r['steps_mean'])}  "
+        f"min {_fmt(r['steps_min'])}  max {_fmt(r['steps_max'])}  std {_fmt(r['steps_std'])}  "
+        f"({r['wall_s']:.1f} s)"
+    )
+
+
+def results_markdown(results: dict[str, Any]) -> str:
+    """Markdown tables: Table 4.1 beside the study, then the multi-drone makespans."""
+    out: list[str] = []
+    meta = results["meta"]
+    for task, t in results["study"].items():
+        pub = t["published"]
+        out.append(
+            f"### {task} ({Path(t['scenario']).name}, {meta['episodes']} episodes, seeds {meta['seeds']})"
+        )
+        out.append("")
+        if t["planners_measured_on"] != task:
+            out.append(
+                f"Planner rows: the `{t['planners_measured_on']}` episodes (same simulator and seeds)."
+            )
+            out.append("")
+        out.append("| method | completion | mean | min | max | std | mean / LB |")
+        out.append("| --- | --- | --- | --- | --- | --- | --- |")
+        out.append(
+            f"| study (published) | – | {pub['mean']:.3f} | {pub['min']} | {pub['max']} | "
+            f"{pub['std']:.3f} | – |"
+        )
+        for name, r in t["rows"].items():
+            label = f"**{name}**" if name == t["best"] else name
+            out.append(
+                f"| {label} | {r['completion_rate'] * 100:.1f} % | {_fmt(r['steps_mean'], 3)} | "
+                f"{_fmt(r['steps_min'])} | {_fmt(r['steps_max'])} | {_fmt(r['steps_std'], 3)} | "
+                f"{_fmt(r['ratio_to_lower_bound_mean'], 3)} |"
+            )
+        out.append("")
+    if results["multi"]:
+        out.append(f"### Multi-drone, moving obstacles ({meta['multi_episodes']} episodes)")
+        out.append("")
+        out.append(
+            "| scenario | drones | LB | method | completion | makespan mean | max | std | "
+            "mean / LB | max / LB |"
+        )
+        out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+        for stem, m in results["multi"].items():
+            for name, r in m["rows"].items():
+                label = f"**{name}**" if name == m["best"] else name
+                out.append(
+                    f"| {stem} | {m['drones']} | {_fmt(m['lower_bound'], 0)} | {label} | "
+                    f"{r['completion_rate'] * 100:.1f} % | {_fmt(r['steps_mean'])} | "
+                    f"{_fmt(r['steps_max'])} | "
+                    f"{_fmt(r['steps_std'])} | {_fmt(r['ratio_to_lower_bound_mean'], 3)} | "
+                    f"{_fmt(r['ratio_max'], 3)} |"
+                )
+        out.append("")
+    out.append(f"Wall time {meta['wall_s']} s on {meta['cpu_count']} cores ({meta['machine']}).")
+    return "\n".join(out) + "\n"
+
+
+def write_results(results: dict[str, Any], out_dir: str | Path, stem: str = "study") -> list[Path]:
+    """Write ``<stem>.json`` and ``<stem>.md`` into ``out_dir`` atomically; returns the paths."""
+    import json
+
+    d = Path(out_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in (
+        (f"{stem}.json", json.dumps(results, indent=1, default=str) + "\n"),
+        (f"{stem}.md", results_markdown(results)),
+    ):
+        path = d / name
+        tmp = d / f".{name}.tmp{os.getpid()}"
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+        written.append(path)
+    return written

@@ -1,0 +1,195 @@
+"""Study benchmark: the tasks and their bounds, the table, the CLI, and a slow regression of the headline."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from farmcover.benchmark import graphs, study
+from farmcover.benchmark.study import STUDY_TASKS, run_study
+from farmcover.config import load_scenario
+from farmcover.errors import FarmcoverError
+
+REPO = Path(__file__).resolve().parents[2]
+SCEN = REPO / "scenarios"
+POLICY = REPO / "policies" / "study_6x6_moving" / "model.zip"
+
+
+def test_study_scenarios_and_lower_bounds() -> None:
+    from farmcover.sim import Sim
+
+    # 36 cells, one drone whose start cell is covered: 35 steps at best
+    for task in ("moving", "memory", "guided"):
+        sim = Sim(load_scenario(SCEN / f"{STUDY_TASKS[task]}.yaml"))
+        assert (sim.n_free, sim.k, sim.lower_bound) == (36, 1, 35)
+        assert sim.clouds_cfg.model == "grid" and sim.clouds_cfg.count == 3 and sim.clouds_cfg.move_every == 2
+    # three blocked cells: 33 cells, lower bound 32
+    sim = Sim(load_scenario(SCEN / "study_6x6_static_blocked.yaml"))
+    assert (sim.n_free, sim.lower_bound) == (33, 32)
+    # the multi-drone variants: ceil((free - k) / k)
+    for stem, free, k, lb in (
+        ("study_6x6_moving_2drones", 36, 2, 17),
+        ("study_6x6_moving_4drones", 36, 4, 8),
+        ("study_16x16_moving_2drones", 256, 2, 127),
+        ("study_16x16_moving_4drones", 256, 4, 63),
+    ):
+        sim = Sim(load_scenario(SCEN / f"{stem}.yaml"))
+        assert (sim.n_free, sim.k, sim.lower_bound) == (free, k, lb)
+
+
+def test_static_parity_bound_holds() -> None:
+    # checkerboard colours of the static layout: start (0, 0) is colour 0; blocked (1, 4) is colour 1,
+    # (3, 1) and (4, 4) colour 0, so 16 free cells of colour 0 and 17 of colour 1. Step i lands on colour
+    # i mod 2, so the 17 colour-1 cells need the odd steps 1, 3, ..., 33: at least 33 steps.
+    r = run_study(3, 0, planners=["frontier", "stc"], tasks=["static"], multi=False, policy_dir=None)
+    rows = r["study"]["static"]["rows"]
+    assert all(row["steps_min"] >= 33 for row in rows.values())
+    assert rows["frontier"]["steps_mean"] == 35.0  # the static task has no randomness: every episode alike
+    assert rows["frontier"]["steps_std"] == 0.0
+
+
+def test_memory_and_guided_reuse_moving_episodes() -> None:
+    r = run_study(6, 0, planners=["frontier"], tasks=["moving", "memory"], multi=False, policy_dir=None)
+    assert r["study"]["memory"]["planners_measured_on"] == "moving"
+    assert r["study"]["memory"]["rows"]["frontier"] == r["study"]["moving"]["rows"]["frontier"]
+    # and the claim behind it: the memory scenario's simulator plays the very same episodes
+    alone = run_study(6, 0, planners=["frontier"], tasks=["memory"], multi=False, policy_dir=None)
+    a, b = alone["study"]["memory"]["rows"]["frontier"], r["study"]["moving"]["rows"]["frontier"]
+    assert (a["steps_mean"], a["steps_max"], a["steps_std"]) == (
+        b["steps_mean"],
+        b["steps_max"],
+        b["steps_std"],
+    )
+
+
+def test_bad_arguments_are_farmcover_errors() -> None:
+    with pytest.raises(FarmcoverError, match="unknown planner 'nope'"):
+        run_study(1, planners=["nope"], multi=False)
+    with pytest.raises(FarmcoverError, match="unknown study task"):
+        run_study(1, tasks=["cloudy"], multi=False)
+    with pytest.raises(FarmcoverError, match="--episodes"):
+        run_study(0)
+
+
+def test_markdown_and_files(tmp_path: Path) -> None:
+    r = run_study(
+        4, 0, planners=["frontier"], tasks=["moving"], multi_tasks=["study_6x6_moving_2drones"],
+        policy_dir=tmp_path,
+    )  # fmt: skip
+    md = study.results_markdown(r)
+    assert "| study (published) | – | 65.147 | 37 | 205 | 21.314 | – |" in md
+    assert "| study_6x6_moving_2drones | 2 | 17 | **frontier** |" in md
+    paths = study.write_results(r, tmp_path / "out")
+    assert [p.name for p in paths] == ["study.json", "study.md"]
+    back = json.loads(paths[0].read_text())
+    assert back["study"]["moving"]["rows"]["frontier"]["episodes"] == 4
+    assert back["multi"]["study_6x6_moving_2drones"]["lower_bound"] == 17
+    assert not list((tmp_path / "out").glob(".*tmp*"))
+
+
+def test_best_row_prefers_completion() -> None:
+    rows = {
+        "a": {"completion_rate": 0.9, "steps_mean": 30.0},
+        "b": {"completion_rate": 1.0, "steps_mean": 40.0},
+        "ppo": {"completion_rate": 1.0, "steps_mean": 45.0},
+        "c": {"completion_rate": 0.0, "steps_mean": None},
+    }
+    assert study.best_row(rows) == "b"
+    assert study.best_row(rows, learned=True) == "ppo"
+
+
+def test_cli_study_and_bad_planner(capsys: pytest.CaptureFixture[str]) -> None:
+    from farmcover.cli.app import app, main
+
+    runner = CliRunner()
+    res = runner.invoke(
+        app, ["benchmark", "study", "--episodes", "2", "--planners", "frontier", "--no-multi", "--json",
+              "--policy-dir", "no-such-dir"],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout.strip().splitlines()[-1])
+    assert set(data["study"]) == {"static", "moving", "memory", "guided"}
+    assert data["study"]["guided"]["published"]["mean"] == 70.548
+    code = main(["benchmark", "study", "--episodes", "1", "--planners", "nope", "--no-multi"])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("error: unknown planner 'nope'")
+
+
+def test_graph_scenarios_keep_the_study_density() -> None:
+    # 3 obstacles on 36 cells: N²/12
+    assert [graphs.grid_scenario(n).clouds.count for n in (4, 6, 12, 32)] == [1, 3, 12, 85]
+    s = graphs.first_plan_stats(graphs.grid_scenario(6), episodes=4, seed=0)
+    assert 0.0 < s["first_path_coverage_mean"] <= 1.0 and s["islands_mean"] >= 0
+
+
+@pytest.mark.slow
+def test_headline_numbers_regression() -> None:
+    """A small replay of ``farmcover benchmark study`` (100 seeds): the headline stays where it was."""
+    r = run_study(
+        100, 0, planners=["frontier", "stc"], tasks=["static", "moving"],
+        multi_tasks=["study_6x6_moving_2drones", "study_6x6_moving_4drones"], multi_episodes=40,
+        policy_dir=REPO / "policies",
+    )  # fmt: skip
+    static = r["study"]["static"]["rows"]["frontier"]
+    assert static["completion_rate"] == 1.0 and static["steps_mean"] == 35.0  # ≤ 1.05 × 35
+    moving = r["study"]["moving"]["rows"]
+    best = moving["frontier"]
+    # measured on seeds 0..99 when this test was written: frontier 39.15 ± 2.99 (max 54), stc 41.79 ± 4.79
+    assert best["completion_rate"] == 1.0
+    assert best["steps_mean"] == pytest.approx(39.15, abs=1.0)
+    assert best["steps_max"] <= 63 and best["steps_std"] <= 5.0
+    assert moving["stc"]["completion_rate"] == 1.0
+    assert moving["stc"]["steps_mean"] == pytest.approx(41.79, abs=1.5)
+    # far better than the study's moving-obstacle policy (mean 65.1, max 205)
+    assert best["steps_mean"] < 0.7 * study.STUDY_PUBLISHED["moving"]["mean"]
+    if POLICY.is_file():
+        ppo = moving["ppo"]
+        assert ppo["completion_rate"] >= 0.99
+        assert ppo["steps_mean"] <= 46.0
+    two = r["multi"]["study_6x6_moving_2drones"]["rows"]["frontier"]
+    assert two["completion_rate"] == 1.0
+    assert two["ratio_to_lower_bound_mean"] == pytest.approx(1.263, abs=0.06)
+    four = r["multi"]["study_6x6_moving_4drones"]["rows"]["frontier"]
+    assert four["completion_rate"] == 1.0 and four["ratio_to_lower_bound_mean"] == pytest.approx(
+        1.369, abs=0.1
+    )
+    assert np.isfinite(r["meta"]["wall_s"])
+
+
+SHARED = REPO.parent / "shared" / "data" / "fields"
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data is not present")
+def test_field_cases_from_real_files() -> None:
+    from farmcover.benchmark.fields import field_cases
+    from farmcover.field import build_grid
+
+    base = load_scenario(SCEN / "fields_bench" / "iso_25ha_holes.yaml")
+    grid = build_grid(base)
+    # 60 m, 13.2 mm sensor, 8.8 mm lens: 90 m footprint, 75 % side overlap: 22.5 m cells
+    assert grid.cell_size_m == pytest.approx(22.5)
+    assert 300 <= grid.n_free <= 3000
+    cases = field_cases(base)
+    assert [(m, k) for m, k, _ in cases] == [("wind", 2), ("wind", 4), ("stochastic", 2), ("stochastic", 4)]
+    assert all(sc.fleet.count == k and sc.clouds.model == m for m, k, sc in cases)
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data is not present")
+def test_fields_benchmark_small(tmp_path: Path) -> None:
+    from farmcover.benchmark import fields
+
+    r = fields.run_fields(
+        2, 0, planners=["stc"], fields=["dk_9ha_hole"], drones=(2,), models=("wind",), policy_dir=tmp_path
+    )
+    (case,) = r["cases"]
+    lb = case["lower_bound"]
+    assert lb == -(-(case["free_cells"] - 2) // 2)  # ceil((free - k) / k)
+    row = case["rows"]["stc"]
+    assert row["completion_rate"] == 1.0 and row["steps_mean"] >= lb
+    md = fields.results_markdown(r)
+    assert "| dk_9ha_hole |" in md and "**stc**" in md
