@@ -24,6 +24,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from farmcover.planners.gridpaths import bfs_distance
 from farmcover.sim.actions import STAY, action_towards
 
 _DR = np.array([-1, 1, 0, 0], dtype=np.int64)
@@ -355,8 +356,10 @@ class PathFollower:
 
     name = "path-follower"
 
-    def __init__(self, patience: int = 10, horizon: int = 32) -> None:
+    def __init__(self, patience: int = 10, horizon: int = 32, voronoi: bool = True) -> None:
         self.patience = int(patience)
+        #: sweep-up prefers cells no other drone is nearer to (by shadow-free steps)
+        self.voronoi = bool(voronoi)
         self.nav = Navigator(horizon=horizon)
         self.paths: list[list[NDArray[np.int64]]] = []
         self.ptr: list[NDArray[np.int64]] = []
@@ -424,6 +427,7 @@ class PathFollower:
         acts = np.full(k, STAY, dtype=np.int64)
         chosen: list[tuple[int, int]] = []
         claimed = np.zeros(free.shape, dtype=bool)
+        dist: NDArray[np.int64] | None = None
         for i in range(k):
             p = (int(pos[i, 0]), int(pos[i, 1]))
             busy1 = busy_first_step(pos, i, chosen, free.shape)
@@ -451,9 +455,23 @@ class PathFollower:
                     if j != i:
                         goal[self.target[b, j, 0], self.target[b, j, 1]] = False
                 prev = (int(self.target[b, i, 0]), int(self.target[b, i, 1]))
-                act, g, _ = self.nav.nearest(
-                    free, sim.covered[b], b, p, goal, busy1, tuple(self.heading[b, i]), prev
-                )
+                g = None
+                if k > 1 and self.voronoi:
+                    # first the cells no other drone is nearer to (spreads the drones, fewer holes)
+                    if dist is None:
+                        dist = np.stack([bfs_distance(free, pos[j : j + 1]) for j in range(k)])
+                        dist = dist.astype(np.int64)
+                        dist[dist < 0] = np.iinfo(np.int32).max
+                    others = np.min(np.delete(dist, i, axis=0), axis=0)
+                    mine = goal & (dist[i] <= others)
+                    if mine.any():
+                        act, g, _ = self.nav.nearest(
+                            free, sim.covered[b], b, p, mine, busy1, tuple(self.heading[b, i]), prev
+                        )
+                if g is None:
+                    act, g, _ = self.nav.nearest(
+                        free, sim.covered[b], b, p, goal, busy1, tuple(self.heading[b, i]), prev
+                    )
                 if g is None:
                     goal = free & ~sim.covered[b]
                     act, g, _ = self.nav.nearest(free, sim.covered[b], b, p, goal, busy1)

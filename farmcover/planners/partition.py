@@ -9,6 +9,8 @@ is hard to predict; this module reaches it in a bounded, deterministic number of
 1. **Balanced growth.** All regions grow breadth-first from their starts at once; the region furthest
    below its target size always takes the next cell. A region claims whole 2×2 mega-cells of the STC
    lattice, so region borders run along mega-cell borders and STC inside a region needs few detours.
+   When a region ends far below its target (starts close together can hem it in), the growth runs again
+   with a head start for the regions that ended small (at most ``growth_rounds``); the most even wins.
 2. **Chain transfers.** While the sizes differ, the most oversized region sends one border unit (its part
    of a mega-cell; single cells in a last pass) along the shortest chain of neighbouring regions to the
    most undersized one. Each donor keeps its start and stays connected (checked exactly), and the unit
@@ -455,7 +457,8 @@ def _balance(
     mark = 0
     best = lab.copy()
     best_spread = 1e18
-    stuck = np.zeros((k, k), dtype=np.bool_)
+    stuck = np.zeros((k, k), dtype=np.bool_)  # pairs (a, z) given up on
+    blocked = np.zeros((k, k), dtype=np.bool_)  # links x -> y that could not move a unit
     adj = np.zeros((k, k), dtype=np.bool_)
     moved = 0
     while moved < max_transfers:
@@ -509,7 +512,7 @@ def _balance(
             u = rq[h]
             h += 1
             for v in range(k):
-                if adj[u, v] and prev[v] < 0 and not stuck[u, v]:
+                if adj[u, v] and prev[v] < 0 and not blocked[u, v]:
                     prev[v] = u
                     rq[t] = v
                     t += 1
@@ -553,12 +556,13 @@ def _balance(
                 amount,
             )
             if got == 0:
-                stuck[x, y] = True
+                blocked[x, y] = True
                 ok = False
                 break
             moved += 1
         if ok:
             stuck[:] = False
+            blocked[:] = False
     # final check of the last state
     spread = 0.0
     for i in range(k):
@@ -588,8 +592,13 @@ def _check_starts(free: BoolGrid, starts: Cells) -> Cells:
     return s
 
 
+def _growth_spread(size: NDArray[np.int64], target: NDArray[np.float64]) -> float:
+    fill = size / target
+    return float(fill.max() / max(fill.min(), 1e-9))
+
+
 def partition_with_seeds(
-    free: BoolGrid, starts: Cells, *, max_transfers: int | None = None
+    free: BoolGrid, starts: Cells, *, max_transfers: int | None = None, growth_rounds: int = 6
 ) -> tuple[NDArray[np.int32], Cells, tuple[int, int]]:
     """:func:`balanced_partition` plus each region's seed cell and the mega-cell lattice offset used."""
     free = np.ascontiguousarray(free, dtype=bool)
@@ -602,6 +611,19 @@ def partition_with_seeds(
     target = comp_size[comp] / drones_in[comp].astype(np.float64)
     oy, ox = _best_offset(free)
     lab, size, seed_r, seed_c = _grow(free, s[:, 0].copy(), s[:, 1].copy(), target, oy, ox)
+    if k > 1:
+        # regions hemmed in by their neighbours (starts close together) grow again with a head start
+        boost = np.ones(k)
+        best = _growth_spread(size, target)
+        for _ in range(growth_rounds - 1):
+            if best <= 1.05:
+                break
+            boost *= np.clip(np.sqrt(target / np.maximum(size, 1)), 0.5, 4.0)
+            trial = _grow(free, s[:, 0].copy(), s[:, 1].copy(), target * boost, oy, ox)
+            spread = _growth_spread(trial[1], target)
+            if spread < best:
+                best = spread
+                lab, size, seed_r, seed_c = trial
     if k > 1:
         seeds = np.stack([seed_r, seed_c], axis=1)
         reach = labels > 0
