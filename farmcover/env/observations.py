@@ -81,6 +81,10 @@ def _study_env(
     guided: bool,
     n_free: int,
     out: np.ndarray,  # float32[n, k, D]
+    pad: np.ndarray,  # scratch float32[3H−2, 3W−2], border OUTSIDE (see below)
+    npad: np.ndarray,  # scratch float32[3H−2, 3W−2] (memory) or [1, 1], border 0
+    obs_r: np.ndarray,  # scratch int64[K]
+    obs_c: np.ndarray,  # scratch int64[K]
 ) -> None:
     k = pos.shape[1]
     H, W = free.shape
@@ -88,11 +92,7 @@ def _study_env(
     sc = 1.0 / (W - 1) if W > 1 else 0.0
     mh, mw = 2 * H - 1, 2 * W - 1
     # the map of the env padded by H−1 / W−1 cells of OUTSIDE: the drone-centred window of a drone on
-    # (pr, pc) is pad[pr : pr + mh, pc : pc + mw]
-    pad = np.full((3 * H - 2, 3 * W - 2), OUTSIDE, np.float32)
-    npad = np.zeros((3 * H - 2, 3 * W - 2) if memory else (1, 1), np.float32)
-    obs_r = np.empty(n_obstacles, np.int64)
-    obs_c = np.empty(n_obstacles, np.int64)
+    # (pr, pc) is pad[pr : pr + mh, pc : pc + mw]; the interior is rewritten for every env
     n_cov = 0
     n_obs = 0
     for r in range(H):
@@ -174,6 +174,11 @@ def _study_serial(
     n_free,
     out,
 ):  # type: ignore[no-untyped-def,unused-ignore]
+    H, W = free.shape
+    pad = np.full((3 * H - 2, 3 * W - 2), OUTSIDE, np.float32)
+    npad = np.zeros((3 * H - 2, 3 * W - 2) if memory else (1, 1), np.float32)
+    obs_r = np.empty(n_obstacles, np.int64)
+    obs_c = np.empty(n_obstacles, np.int64)
     for j in range(ids.shape[0]):
         _study_env(
             j,
@@ -191,6 +196,10 @@ def _study_serial(
             guided,
             n_free,
             out,
+            pad,
+            npad,
+            obs_r,
+            obs_c,
         )
 
 
@@ -250,6 +259,7 @@ def _egocentric_env(
     ov_ch0: int,  # first overview channel in ``ov``
     scale: float,
     bias: float,
+    acc: np.ndarray,  # scratch float32[3, o, o]
 ) -> None:
     k = pos.shape[1]
     w = 2 * half + 1
@@ -260,7 +270,7 @@ def _egocentric_env(
     sh_b = shadow[b]
     # overview channels shared by every drone of the env: written for drone 0, copied to the others
     ov0 = ov[j, 0]
-    acc = np.zeros((3, o, o), np.float32)
+    acc[:] = 0.0
     n_rows, n_cols = free.shape
     if n_rows >= o and n_cols >= o:
         # the pixels partition the grid: one pass over the cells (cell_pix maps a row / col to its pixel)
@@ -339,6 +349,8 @@ def _egocentric_serial(
     scale,
     bias,
 ):  # type: ignore[no-untyped-def,unused-ignore]
+    o = ranges.shape[1]
+    acc = np.zeros((3, o, o), np.float32)
     for j in range(ids.shape[0]):
         _egocentric_env(
             j,
@@ -360,6 +372,7 @@ def _egocentric_serial(
             ov_ch0,
             scale,
             bias,
+            acc,
         )
 
 
