@@ -11,7 +11,8 @@ gymnasium ``Box`` of one agent (the same for every agent). Presets (``observatio
       absent slots are ``(0, 0, 0)``;
     * the other drones ``(Δrow/(H−1), Δcol/(W−1))`` in drone order, in [−1, 1] — 2·(k−1) values;
     * the map centred on the drone, ``(2H−1)×(2W−1)`` cells row-major so the whole field is always in view:
-      −1 outside the field or blocked, −0.5 shadowed, 0 covered, 1 free and not yet covered;
+      −1 outside the field, blocked or never coverable (a static shadow, a part no drone can reach),
+      −0.5 shadowed, 0 covered, 1 free and not yet covered;
     * ``study_memory`` adds the next-step shadow forecast on the same drone-centred window, in [0, 1]
       (0 outside the field);
     * ``study_guided`` adds the drone's guidance weight g ∈ [0, 1] to unshadowed field cells of the map

@@ -60,7 +60,7 @@ def render_rgb(sim: Any, b: int = 0, scale: int | None = None, trail: np.ndarray
     s = default_scale((H, W)) if scale is None else int(scale)
     if s < 1:
         raise ValueError(f"scale must be at least 1 (got {scale})")
-    free = np.asarray(sim.free, dtype=bool)
+    free = np.asarray(sim.grid.free, dtype=bool)  # the whole field, also cells no drone can cover
     covered = np.asarray(sim.covered[b], dtype=bool) & free
     shadow = np.asarray(sim.shadow[b], dtype=bool)
     img = np.empty((H, W, 3), dtype=np.float32)

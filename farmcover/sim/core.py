@@ -34,6 +34,11 @@ cell whose centre is nearest to the launch point (drones then share that cell; t
 row-major order); else drone ``i`` starts on free cell number ``floor(i · n_free / k)`` in row-major order
 (north-west first), which spreads the fleet evenly over the field.
 
+Coverable cells (``Sim.free``, counted by ``Sim.n_free``): the grid's free cells minus cells under a
+``static`` shadow (they can never be imaged) minus parts of the field no start cell connects to (no drone can
+reach them). Termination, the lower bound and coverage fractions count these cells only; a move onto a
+static-shadow cell is still refused as a collision and a shadow hit, like any shadowed cell.
+
 Reward terms are reported per drone in ``StepResult.terms`` under ``new_cell``, ``collision``, ``revisit``,
 ``step``, ``drone_collision`` and ``shaping`` (always 0 here: guidance shaping is added by the environment
 facades, which know the guidance path); ``rewards`` is their sum.
@@ -134,13 +139,24 @@ class Sim:
         self.scenario = scenario
         self.grid = grid
         self.clouds_cfg = clouds if clouds is not None else scenario.clouds
-        self.free = grid.free
         self.H, self.W = grid.shape
         self.k = int(scenario.fleet.count)
         self.B = int(batch_size)
-        self.n_free = int(grid.n_free)
-        if self.n_free == 0:
+        B, H, W, k = self.B, self.H, self.W, self.k
+        self.shadow = np.zeros((B, H, W), dtype=bool)
+        self.clouds = make_cloud_model(self.clouds_cfg, grid, B, self.shadow, scenario)
+        # Coverable cells: free, not under a permanent (static) shadow, and reachable from a start cell.
+        free = grid.free.copy()
+        if isinstance(self.clouds, StaticClouds):
+            free &= ~self.clouds.mask
+        if not free.any():
             raise ScenarioError(f"field {grid.name}: the grid has no free cell to cover")
+        self.free = free
+        self._enterable = grid.free  # drones may try any field cell; shadow refusals happen in the kernel
+        self.starts = self._start_cells()
+        self.free = _reachable(free, self.starts)
+        self.free.setflags(write=False)
+        self.n_free = int(self.free.sum())
         self.lower_bound = lower_bound_steps(self.n_free, self.k)
         ep = scenario.episode
         if ep.max_steps is not None:
@@ -157,18 +173,15 @@ class Sim:
                 )
         else:
             self.battery_steps = int(NO_BATTERY)
-        self.starts = self._start_cells()
         rw = scenario.rewards
         self._weights = np.array(
             [rw.new_cell, rw.collision, rw.revisit, rw.step, rw.drone_collision], dtype=np.float64
         )
 
-        B, H, W, k = self.B, self.H, self.W, self.k
         self.pos = np.zeros((B, k, 2), dtype=np.int64)
         self.pos[:] = self.starts
         self.covered = np.zeros((B, H, W), dtype=bool)
         self.visits = np.zeros((B, H, W), dtype=np.int32)
-        self.shadow = np.zeros((B, H, W), dtype=bool)
         self.t = np.zeros(B, dtype=np.int64)
         self.battery = np.full((B, k), self.battery_steps, dtype=np.int64)
         self.done = np.ones(B, dtype=bool)
@@ -178,7 +191,6 @@ class Sim:
         self.revisits = np.zeros((B, k), dtype=np.int64)
         self.drone_collisions = np.zeros((B, k), dtype=np.int64)
 
-        self.clouds = make_cloud_model(self.clouds_cfg, grid, B, self.shadow, scenario)
         if isinstance(self.clouds, GridClouds):
             self.clouds.set_starts(self.starts)
         need = max(self.clouds.rng_step, self.clouds.rng_reset, 1)
@@ -195,7 +207,7 @@ class Sim:
         if fleet.start is not None:
             starts = np.asarray(fleet.start, dtype=np.int64).reshape(k, 2)
             for r, c in starts.tolist():
-                if not (0 <= r < self.H and 0 <= c < self.W) or not free[r, c]:
+                if not (0 <= r < self.H and 0 <= c < self.W) or not self.grid.free[r, c]:
                     raise ScenarioError(
                         f"fleet.start: cell [{r}, {c}] is not a free cell of the {self.H}×{self.W} "
                         f"field {self.grid.name}"
@@ -278,10 +290,10 @@ class Sim:
                 self.rng.ensure(ids, self.clouds.rng_step)
             self.clouds.advance(ids, self.t, self.rng)
             step_drones(
-                ids, acts, self.pos, self.covered, self.visits, self.shadow, self.free, self.battery, self.t,
-                self.n_covered, self.n_free, self.max_steps, self.collisions, self.shadow_hits, self.revisits,
-                self.drone_collisions, self._weights, terms, rewards, new_cells, collided, terminated,
-                truncated, self.done,
+                ids, acts, self.pos, self.covered, self.visits, self.shadow, self._enterable, self.battery,
+                self.t, self.n_covered, self.n_free, self.max_steps, self.collisions, self.shadow_hits,
+                self.revisits, self.drone_collisions, self._weights, terms, rewards, new_cells, collided,
+                terminated, truncated, self.done,
             )  # fmt: skip
         return StepResult(
             rewards=rewards,
@@ -321,3 +333,14 @@ class Sim:
     def coverage(self) -> NDArray[np.float64]:
         """``float64[B]``: fraction of the free cells covered."""
         return self.n_covered / self.n_free
+
+
+def _reachable(free: NDArray[np.bool_], starts: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Free cells 4-connected to at least one start cell (parts no drone can reach are not coverable)."""
+    from scipy import ndimage
+
+    passable = free.copy()
+    passable[starts[:, 0], starts[:, 1]] = True  # a drone may start under a static shadow and fly out
+    labels, _ = ndimage.label(passable)
+    keep = np.unique(labels[starts[:, 0], starts[:, 1]])
+    return np.isin(labels, keep) & free

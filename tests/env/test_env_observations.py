@@ -24,11 +24,11 @@ def test_study_vector_by_hand() -> None:
     np.testing.assert_allclose(o[2:5], [1.0, 0.25, 0.0])  # obstacle present, one row south
     m = o[5:86].reshape(9, 9)  # drone-centred map: centre (4, 4) is the drone's cell
     assert m[4, 4] == 0.0  # covered start cell
-    assert m[5, 4] == -0.5  # the shadow on (1, 1)
+    assert m[5, 4] == -1.0  # the static shadow on (1, 1) can never be covered: it is not a coverable cell
     assert m[4, 3] == 1.0 and m[4, 7] == 1.0  # free, not covered: (0, 0) and (0, 4)
     assert m[3, 4] == -1.0 and m[4, 8] == -1.0  # north of the field, east of the field
-    assert (m == -1.0).sum() == 81 - 25
-    assert o[-1] == pytest.approx(1 / 25)
+    assert (m == -1.0).sum() == 81 - 24
+    assert o[-1] == pytest.approx(1 / 24)
 
 
 def test_study_memory_and_guided_layout() -> None:

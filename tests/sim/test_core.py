@@ -272,3 +272,24 @@ def test_reset_arguments_are_checked() -> None:
         sim.reset(seeds=[1, 2], env_ids=[0])
     with pytest.raises(IndexError):
         sim.reset(env_ids=[2])
+
+
+def test_static_shadow_and_unreachable_cells_are_not_coverable() -> None:
+    # 3×4 grid; column 2 blocked splits off column 3; [0, 1] lies under a static shadow.
+    sc = scenario_from_dict(
+        {
+            "field": {"grid": {"rows": 3, "cols": 4, "blocked": [[0, 2], [1, 2], [2, 2]]}},
+            "fleet": {"count": 1, "start": [[0, 0]]},
+            "clouds": {"model": "static", "cells": [[0, 1]]},
+        }
+    )
+    sim = Sim(sc)
+    assert sim.n_free == 5  # 6 cells west of the wall, minus the shadowed one; the east column is cut off
+    assert not sim.free[0, 1] and not sim.free[:, 3].any()
+    assert sim.lower_bound == 4
+    sim.reset(seeds=[0])
+    # snake over the 5 coverable cells: down, down, right, up → terminates after 4 steps
+    for i, a in enumerate([DOWN, DOWN, RIGHT, UP]):
+        out = sim.step(np.array([[a]]))
+        assert bool(out.terminated[0]) == (i == 3)
+    assert sim.coverage[0] == 1.0
