@@ -1,5 +1,7 @@
 # The source study's 6×6 grid, one drone, static obstacles.
 # The study does not state its obstacle count; its static case (min 32 steps on 36 cells) implies K = 3.
+# The three cells are placed so that a 32-step Hamiltonian path from [0, 0] exists (two odd and one even
+# cell by (row + col) parity; with the opposite split no path can visit the 33 cells without a repeat).
 name: study_6x6_static
 description: Source-study replication, 6×6 grid, one UAV, static obstacles (K = 3 single-cell obstacles).
 field:
@@ -11,7 +13,7 @@ fleet:
   start: [[0, 0]]
 clouds:
   model: static
-  cells: [[1, 4], [3, 1], [4, 4]]
+  cells: [[1, 4], [3, 2], [4, 4]]
 rewards: {new_cell: 10, collision: -1, revisit: -0.1}
 observation:
   preset: study
