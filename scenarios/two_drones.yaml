@@ -24,6 +24,6 @@ training:
   # potential-based shaping toward the STC guidance path while training (docs/training.md): at equal steps it
   # raised the evaluation completion rate from 0.2 to 0.75 after 550k steps
   guidance_shaping: 1.0
-  ppo: {n_steps: 128, batch_size: 1024, n_epochs: 4, learning_rate: 0.0005, gamma: 0.99, ent_coef: 0.01}
+  ppo: {n_steps: 128, batch_size: 1024, n_epochs: 4, learning_rate: 0.0003, gamma: 0.99, ent_coef: 0.01}
   checkpoint_every: 50000
   eval_every: 50000

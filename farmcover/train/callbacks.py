@@ -14,7 +14,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from farmcover.config import Scenario
-from farmcover.train.checkpoints import save_checkpoint
+from farmcover.train.checkpoints import save_checkpoint, save_model_atomic
 from farmcover.train.curriculum import Stage
 from farmcover.train.evaluation import TRAIN_EVAL_SEED, QuickEval, quick_evaluate
 
@@ -85,6 +85,7 @@ class RunCallback(BaseCallback):
         on_checkpoint: Callable[[int], None],
         progress: Any = None,
         log: Callable[[str], None] = print,
+        best_score: tuple[float, float, float] | None = None,
     ) -> None:
         super().__init__()
         self.scenario = scenario
@@ -102,6 +103,8 @@ class RunCallback(BaseCallback):
         self.stop_requested = False
         self.advance = False
         self.last_eval: QuickEval | None = None
+        self.best_score: tuple[float, float, float] | None = best_score
+        self.best_steps: int | None = None
         self._t0 = time.perf_counter()
         self._start_steps = 0
         self._last_row_steps = 0
@@ -143,6 +146,7 @@ class RunCallback(BaseCallback):
                 eval_coverage_mean=ev.coverage_mean,
                 eval_ratio_to_lower_bound=ev.ratio_to_lower_bound_mean,
             )
+            self._keep_if_best(ev, steps)
             thr = self.stage.completion_threshold
             if not self.stage.last and thr is not None and ev.completion_rate >= thr:
                 self.log(
@@ -156,6 +160,15 @@ class RunCallback(BaseCallback):
         if steps >= self._next_ckpt:
             self._next_ckpt = (steps // self.checkpoint_every + 1) * self.checkpoint_every
             self.save(steps)
+
+    def _keep_if_best(self, ev: QuickEval, steps: int) -> None:
+        """Save ``best_model.zip`` when the evaluation beats the best so far (PPO can collapse late)."""
+        score = _score(ev)
+        if self.best_score is not None and score <= self.best_score:
+            return
+        self.best_score = score
+        save_model_atomic(self.model, self.checkpoint_dir.parent / "best_model.zip")  # type: ignore[arg-type]
+        self.best_steps = steps
 
     def evaluate(self) -> QuickEval:
         ev = quick_evaluate(
@@ -177,6 +190,12 @@ class RunCallback(BaseCallback):
         if self.progress is not None:
             self.progress.update(int(self.training_env.num_envs))
         return not (self.stop_requested or self.advance)
+
+
+def _score(ev: QuickEval) -> tuple[float, float, float]:
+    """Order of evaluations: completion rate, then fewer steps, then coverage (higher is better)."""
+    steps = ev.steps_mean if not math.isnan(ev.steps_mean) else float("inf")
+    return (ev.completion_rate, -steps, ev.coverage_mean)
 
 
 def _mean_of(buffer: Any, key: str) -> float | None:

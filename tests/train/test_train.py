@@ -65,6 +65,7 @@ def test_short_run_learns_to_beat_random(tiny, tmp_path: Path) -> None:
         assert (run / name).is_file(), name
     assert (run / "learning_curve.png").stat().st_size > 1000
     assert (run / "eval.gif").read_bytes()[:6] == b"GIF89a"
+    assert (run / "best_model.zip").is_file()  # the best of the evaluations at 4096, 8192 and 12288 steps
     assert list((run / "tb").rglob("events.out.tfevents.*"))
     info = json.loads((run / "run.json").read_text())
     assert (
