@@ -4,6 +4,7 @@ signals."""
 from __future__ import annotations
 
 import csv
+import json
 import math
 import time
 from collections.abc import Callable
@@ -167,8 +168,18 @@ class RunCallback(BaseCallback):
         if self.best_score is not None and score <= self.best_score:
             return
         self.best_score = score
-        save_model_atomic(self.model, self.checkpoint_dir.parent / "best_model.zip")  # type: ignore[arg-type]
+        run_dir = self.checkpoint_dir.parent
+        save_model_atomic(self.model, run_dir / "best_model.zip")  # type: ignore[arg-type]
         self.best_steps = steps
+        from farmcover.train.runner import write_atomic
+
+        info = {
+            "timesteps": steps,
+            "stage": self.stage.name,
+            "wall_s": round(self.wall_s(), 3),
+            **ev.as_dict(),
+        }
+        write_atomic(run_dir / "best_model.json", json.dumps(info, indent=2))
 
     def evaluate(self) -> QuickEval:
         ev = quick_evaluate(

@@ -52,20 +52,44 @@ def evaluation_table(scenario: Scenario, policy: Any, episodes: int, seed: int) 
     return rows
 
 
-def write_card(scenario_path: Path, run_dir: Path, out_root: Path, episodes: int) -> Path:
-    """Copy ``run_dir/model.zip`` to ``out_root/<stem>/`` and write its ``MODEL_CARD.md``."""
+def _best_info(run_dir: Path) -> dict[str, Any]:
+    """``best_model.json``, or the best evaluation row of ``metrics.csv`` for runs that predate it."""
+    path = run_dir / "best_model.json"
+    if path.is_file():
+        return dict(json.loads(path.read_text(encoding="utf-8")))
+    import csv
+
+    best: tuple[float, float, float] | None = None
+    row_best: dict[str, Any] = {}
+    with (run_dir / "metrics.csv").open(newline="", encoding="utf-8") as fh:
+        for row in csv.DictReader(fh):
+            if not row["eval_completion_rate"]:
+                continue
+            steps = float(row["eval_steps_mean"]) if row["eval_steps_mean"] else float("inf")
+            score = (float(row["eval_completion_rate"]), -steps, float(row["eval_coverage_mean"]))
+            if best is None or score > best:
+                best, row_best = score, {"timesteps": int(row["timesteps"])}
+    return row_best
+
+
+def write_card(
+    scenario_path: Path, run_dir: Path, out_root: Path, episodes: int, use_best: bool = False
+) -> Path:
+    """Copy the run's model.zip (or best_model.zip) to ``out_root/<stem>/`` and write MODEL_CARD.md."""
     from farmcover.train.load import LearnedPolicy
     from farmcover.train.runner import write_atomic
 
     sc = load_scenario(scenario_path)
     info = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
     state = json.loads((run_dir / "state.json").read_text(encoding="utf-8"))
-    if info.get("scenario_digest") != sc.digest():
-        raise SystemExit(f"{run_dir} was trained on another version of {scenario_path}")
+    # a digest differs also when the schema gained keys with defaults since training: the card records both
+    trained_digest = str(info.get("scenario_digest"))
+    best = _best_info(run_dir) if use_best else None
     dest = out_root / scenario_path.stem
     dest.mkdir(parents=True, exist_ok=True)
     tmp = dest / ".model.zip.tmp"
-    shutil.copyfile(run_dir / "model.zip", tmp)
+    source = run_dir / ("best_model.zip" if use_best else "model.zip")
+    shutil.copyfile(source, tmp)
     os.replace(tmp, dest / "model.zip")
     policy = LearnedPolicy.from_file(sc, dest / "model.zip", deterministic=sc.evaluation.deterministic)
     seed = sc.evaluation.seed
@@ -83,10 +107,17 @@ def write_card(scenario_path: Path, run_dir: Path, out_root: Path, episodes: int
         "| --- | --- |",
         f"| scenario | `scenarios/{scenario_path.name}` |",
         f"| scenario digest (SHA-256) | `{sc.digest()}` |",
+        *(
+            []
+            if trained_digest == sc.digest()
+            else [f"| digest when trained | `{trained_digest}` (schema gained defaulted keys since) |"]
+        ),
         f"| observation | `{sc.observation.preset}` |",
         f"| clouds | `{sc.clouds.model}` |",
         f"| seed | {info['seed']} |",
-        f"| timesteps (agent-steps) | {state['timesteps']:,} |",
+        f"| timesteps (agent-steps) | {state['timesteps']:,}"
+        + (f" (this is the best evaluated model, at {best['timesteps']:,})" if best else "")
+        + " |",
         f"| training wall time | {state['wall_s']:.0f} s on {info['platform']['cpus']} CPU cores, "
         f"{info.get('torch_threads', 1)} torch thread |",
         f"| n_envs × drones | {info['n_envs']} × {info['drones']} |",
@@ -122,8 +153,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--out", type=Path, default=Path("policies"))
     parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--best", action="store_true", help="ship best_model.zip instead of model.zip")
     args = parser.parse_args(argv)
-    dest = write_card(args.scenario, args.run_dir, args.out, args.episodes)
+    dest = write_card(args.scenario, args.run_dir, args.out, args.episodes, use_best=args.best)
     print(dest / "MODEL_CARD.md")
     return 0
 
