@@ -100,7 +100,8 @@ def write_card(
         f"PPO policy shared by all {sc.fleet.count} drone(s) of `scenarios/{scenario_path.name}`, "
         "trained with "
         "`farmcover train` (see docs/training.md). Load it with "
-        f"`farmcover evaluate scenarios/{scenario_path.name} --policy {dest.as_posix()}/model.zip` "
+        f"`farmcover evaluate scenarios/{scenario_path.name} "
+        f"--policy policies/{scenario_path.stem}/model.zip` "
         "(weights-only; no pickle is read).",
         "",
         "| | |",
@@ -110,7 +111,10 @@ def write_card(
         *(
             []
             if trained_digest == sc.digest()
-            else [f"| digest when trained | `{trained_digest}` (schema gained defaulted keys since) |"]
+            else [
+                f"| digest when trained | `{trained_digest}` "
+                "(the scenario schema or its defaults changed since) |"
+            ]
         ),
         f"| observation | `{sc.observation.preset}` |",
         f"| clouds | `{sc.clouds.model}` |",
