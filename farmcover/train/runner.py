@@ -389,6 +389,14 @@ def _callback(
     say: Any,
 ) -> RunCallback:
     tr = scenario.training
+    best = ckpt_dir.parent / "best_model.json"
+    best_score = None
+    if best.is_file():  # a resumed run keeps judging against the best model it already has
+        with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
+            b = json.loads(best.read_text(encoding="utf-8"))
+            if b.get("stage") == stage.name:
+                steps = float("inf") if b.get("steps_mean") is None else float(b["steps_mean"])
+                best_score = (float(b["completion_rate"]), -steps, float(b["coverage_mean"]))
     return RunCallback(
         scenario=scenario,
         stage=stage,
@@ -402,6 +410,7 @@ def _callback(
         on_checkpoint=on_checkpoint,
         progress=bar,
         log=say,
+        best_score=best_score,
     )
 
 
