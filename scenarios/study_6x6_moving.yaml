@@ -21,13 +21,13 @@ episode:
 training:
   # tuned for this task (PPO defaults elsewhere: n_envs 16, n_steps 256, n_epochs 4): more parallel
   # episodes per update and more epochs per batch learn the 6×6 task in fewer agent-steps
-  timesteps: 2000000
+  timesteps: 2500000
   quick_timesteps: 100000
   n_envs: 32
   seed: 0
   net_arch: [64, 64]
   activation: tanh
-  ppo: {n_steps: 128, batch_size: 512, n_epochs: 10, learning_rate: 0.0003, ent_coef: 0.01, gae_lambda: 0.95}
+  ppo: {n_steps: 128, batch_size: 512, n_epochs: 10, learning_rate: 0.0003, ent_coef: 0.005, gae_lambda: 0.95, gamma: 0.97}
   eval_every: 100000
   eval_episodes: 50
   checkpoint_every: 100000

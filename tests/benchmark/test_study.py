@@ -148,9 +148,11 @@ def test_headline_numbers_regression() -> None:
     # far better than the study's moving-obstacle policy (mean 65.1, max 205)
     assert best["steps_mean"] < 0.7 * study.STUDY_PUBLISHED["moving"]["mean"]
     if POLICY.is_file():
+        # the shipped policy on seeds 0..99: 100 % completion, 45.05 ± 8.73 steps (max 81)
         ppo = moving["ppo"]
-        assert ppo["completion_rate"] >= 0.99
-        assert ppo["steps_mean"] <= 46.0
+        assert ppo["completion_rate"] == 1.0
+        assert ppo["steps_mean"] == pytest.approx(45.05, abs=1.5)
+        assert ppo["steps_max"] <= 100
     two = r["multi"]["study_6x6_moving_2drones"]["rows"]["frontier"]
     assert two["completion_rate"] == 1.0
     assert two["ratio_to_lower_bound_mean"] == pytest.approx(1.263, abs=0.06)
