@@ -124,7 +124,7 @@ def run_fields(
                     "cell_size_m": grid.cell_size_m,
                     "grid_shape": list(grid.shape),
                     "free_cells": int(grid.n_free),
-                    "lower_bound": rows[names[0]]["lower_bound_mean"] if names else None,
+                    "lower_bound": next(iter(rows.values()))["lower_bound_mean"] if rows else None,
                     "rows": rows,
                 }
             )

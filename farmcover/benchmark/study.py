@@ -248,7 +248,7 @@ def run_study(
                 "scenario": str(path),
                 "scenario_digest": sc.digest(),
                 "drones": sc.fleet.count,
-                "lower_bound": rows[names[0]]["lower_bound_mean"] if names else None,
+                "lower_bound": next(iter(rows.values()))["lower_bound_mean"] if rows else None,
                 "rows": rows,
                 "best": best,
             }
