@@ -271,6 +271,50 @@ def run_study(
     }
 
 
+def cover_walk_exists(free: Any, start: tuple[int, int], steps: int) -> bool:
+    """Whether one drone can cover every free cell reachable from ``start`` within ``steps`` moves.
+
+    Exhaustive depth-first search over (cell, covered set) with the bound "moves so far + cells left
+    ≤ steps" and a table of failed states; meant for small grids such as the study's 6×6 (it proves
+    the static layout's optimum of 33 steps in about a second).
+    """
+    import numpy as np
+
+    from farmcover.planners.gridpaths import reachable
+
+    mask = np.asarray(reachable(np.asarray(free, dtype=bool), start))
+    cells = [tuple(int(v) for v in rc) for rc in np.argwhere(mask)]
+    index = {c: i for i, c in enumerate(cells)}
+    n = len(cells)
+    nbrs = [
+        [
+            index[(r + dr, c + dc)]
+            for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1))
+            if (r + dr, c + dc) in index
+        ]
+        for r, c in cells
+    ]
+    failed: set[tuple[int, int, int]] = set()
+    s0 = index[(int(start[0]), int(start[1]))]
+    stack: list[tuple[int, int, int, int]] = [(s0, 1 << s0, 0, 0)]  # cell, covered, moves, next child
+    # iterative DFS: a frame is retried with its next child until all children failed
+    while stack:
+        p, cov, t, child = stack.pop()
+        left = n - bin(cov).count("1")
+        if left == 0:
+            return True
+        if child == 0 and (t + left > steps or (p, cov, steps - t) in failed):
+            continue
+        order = sorted(nbrs[p], key=lambda q: (cov >> q) & 1)
+        if child < len(order):
+            q = order[child]
+            stack.append((p, cov, t, child + 1))
+            stack.append((q, cov | (1 << q), t + 1, 0))
+        else:
+            failed.add((p, cov, steps - t))
+    return False
+
+
 def _fmt(v: Any, nd: int = 2) -> str:
     if v is None:
         return "–"

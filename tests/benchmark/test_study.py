@@ -52,6 +52,19 @@ def test_static_parity_bound_holds() -> None:
     assert rows["frontier"]["steps_std"] == 0.0
 
 
+def test_static_layout_optimum_is_33() -> None:
+    from farmcover.field import build_grid
+
+    free = build_grid(load_scenario(SCEN / "study_6x6_static_blocked.yaml")).free
+    assert not study.cover_walk_exists(free, (0, 0), 32)  # the parity bound
+    assert study.cover_walk_exists(free, (0, 0), 33)
+    # a 2×2 block from a corner: 3 moves; a 1×3 strip from its middle: 3 moves (out, back, out)
+    assert study.cover_walk_exists(np.ones((2, 2), bool), (0, 0), 3)
+    assert not study.cover_walk_exists(np.ones((2, 2), bool), (0, 0), 2)
+    strip = np.ones((1, 3), bool)
+    assert study.cover_walk_exists(strip, (0, 1), 3) and not study.cover_walk_exists(strip, (0, 1), 2)
+
+
 def test_memory_and_guided_reuse_moving_episodes() -> None:
     r = run_study(6, 0, planners=["frontier"], tasks=["moving", "memory"], multi=False, policy_dir=None)
     assert r["study"]["memory"]["planners_measured_on"] == "moving"
