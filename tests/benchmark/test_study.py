@@ -161,10 +161,10 @@ def test_headline_numbers_regression() -> None:
     # far better than the study's moving-obstacle policy (mean 65.1, max 205)
     assert best["steps_mean"] < 0.7 * study.STUDY_PUBLISHED["moving"]["mean"]
     if POLICY.is_file():
-        # the shipped policy on seeds 0..99: 100 % completion, 45.05 ± 8.73 steps (max 81)
+        # the shipped policy on seeds 0..99: 100 % completion, 44.62 ± 9.67 steps (max 84)
         ppo = moving["ppo"]
         assert ppo["completion_rate"] == 1.0
-        assert ppo["steps_mean"] == pytest.approx(45.05, abs=1.5)
+        assert ppo["steps_mean"] == pytest.approx(44.62, abs=1.5)
         assert ppo["steps_max"] <= 100
     two = r["multi"]["study_6x6_moving_2drones"]["rows"]["frontier"]
     assert two["completion_rate"] == 1.0
