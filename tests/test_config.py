@@ -69,7 +69,9 @@ def test_blocked_cell_outside_grid(tmp_path: Path) -> None:
 
 def test_camera_formulas_match_qgroundcontrol() -> None:
     # Hand computation: GSD = 60·13.2·100/(5472·8.8) = 1.6447 cm/px; footprint = 5472·GSD/100 = 90.0 m
-    cam = Camera(altitude_m=60, sensor_width_mm=13.2, focal_length_mm=8.8, image_width_px=5472, side_overlap=0.75)
+    cam = Camera(
+        altitude_m=60, sensor_width_mm=13.2, focal_length_mm=8.8, image_width_px=5472, side_overlap=0.75
+    )
     assert cam.gsd_cm_per_px == pytest.approx(1.64474, rel=1e-4)
     assert cam.footprint_m == pytest.approx(90.0, rel=1e-6)
     assert cam.spacing_m == pytest.approx(22.5, rel=1e-6)

@@ -6,8 +6,8 @@ It does not state the obstacle count; its static minimum of 32 steps on 36 cells
 
 Tasks (scenario files under ``scenarios/``):
 
-``static``  ``study_6x6_static_blocked.yaml``: the three obstacles are cells outside the field (33 cells,
-            lower bound 32; a checkerboard parity argument raises it to 33 for this layout).
+``static``  ``study_6x6_static.yaml``: three static shadows that can never be covered (33 coverable
+            cells, lower bound 32; the layout admits a 32-step Hamiltonian path).
 ``moving``  ``study_6x6_moving.yaml``: K = 3 moving obstacles, ``study`` observations.
 ``memory``  ``study_6x6_memory.yaml``: the same task, ``study_memory`` observations (one-step forecast).
 ``guided``  ``study_6x6_guided.yaml``: the same task, ``study_guided`` observations (STC guidance).
@@ -47,7 +47,7 @@ STUDY_PUBLISHED: dict[str, dict[str, float]] = {
 
 #: task name -> scenario file stem
 STUDY_TASKS: dict[str, str] = {
-    "static": "study_6x6_static_blocked",
+    "static": "study_6x6_static",
     "moving": "study_6x6_moving",
     "memory": "study_6x6_memory",
     "guided": "study_6x6_guided",
@@ -276,7 +276,7 @@ def cover_walk_exists(free: Any, start: tuple[int, int], steps: int) -> bool:
 
     Exhaustive depth-first search over (cell, covered set) with the bound "moves so far + cells left
     ≤ steps" and a table of failed states; meant for small grids such as the study's 6×6 (it proves
-    the static layout's optimum of 33 steps in about a second).
+    the static layout's optimum of 32 steps in about a second).
     """
     import numpy as np
 

@@ -27,8 +27,8 @@ def test_study_scenarios_and_lower_bounds() -> None:
         sim = Sim(load_scenario(SCEN / f"{STUDY_TASKS[task]}.yaml"))
         assert (sim.n_free, sim.k, sim.lower_bound) == (36, 1, 35)
         assert sim.clouds_cfg.model == "grid" and sim.clouds_cfg.count == 3 and sim.clouds_cfg.move_every == 2
-    # three blocked cells: 33 cells, lower bound 32
-    sim = Sim(load_scenario(SCEN / "study_6x6_static_blocked.yaml"))
+    # three static shadows that can never be covered: 33 coverable cells, lower bound 32
+    sim = Sim(load_scenario(SCEN / "study_6x6_static.yaml"))
     assert (sim.n_free, sim.lower_bound) == (33, 32)
     # the multi-drone variants: ceil((free - k) / k)
     for stem, free, k, lb in (
@@ -41,28 +41,25 @@ def test_study_scenarios_and_lower_bounds() -> None:
         assert (sim.n_free, sim.k, sim.lower_bound) == (free, k, lb)
 
 
-def test_static_parity_bound_holds() -> None:
-    # checkerboard colours of the static layout: start (0, 0) is colour 0; blocked (1, 4) is colour 1,
-    # (3, 1) and (4, 4) colour 0, so 16 free cells of colour 0 and 17 of colour 1. Step i lands on colour
-    # i mod 2, so the 17 colour-1 cells need the odd steps 1, 3, ..., 33: at least 33 steps.
-    r = run_study(3, 0, planners=["frontier", "stc"], tasks=["static"], multi=False, policy_dir=None)
-    rows = r["study"]["static"]["rows"]
-    assert all(row["steps_min"] >= 33 for row in rows.values())
-    assert rows["frontier"]["steps_mean"] == 35.0  # the static task has no randomness: every episode alike
-    assert rows["frontier"]["steps_std"] == 0.0
+def test_static_layout_optimum_is_the_lower_bound() -> None:
+    from farmcover.sim import Sim
 
-
-def test_static_layout_optimum_is_33() -> None:
-    from farmcover.field import build_grid
-
-    free = build_grid(load_scenario(SCEN / "study_6x6_static_blocked.yaml")).free
-    assert not study.cover_walk_exists(free, (0, 0), 32)  # the parity bound
-    assert study.cover_walk_exists(free, (0, 0), 33)
+    free = Sim(load_scenario(SCEN / "study_6x6_static.yaml")).free
+    assert study.cover_walk_exists(free, (0, 0), 32)  # a Hamiltonian path: 32 moves over 33 cells
+    assert not study.cover_walk_exists(free, (0, 0), 31)
     # a 2×2 block from a corner: 3 moves; a 1×3 strip from its middle: 3 moves (out, back, out)
     assert study.cover_walk_exists(np.ones((2, 2), bool), (0, 0), 3)
     assert not study.cover_walk_exists(np.ones((2, 2), bool), (0, 0), 2)
     strip = np.ones((1, 3), bool)
     assert study.cover_walk_exists(strip, (0, 1), 3) and not study.cover_walk_exists(strip, (0, 1), 2)
+
+
+def test_static_task_is_deterministic_and_near_optimal() -> None:
+    r = run_study(3, 0, planners=["frontier", "islands-stc"], tasks=["static"], multi=False, policy_dir=None)
+    rows = r["study"]["static"]["rows"]
+    assert rows["islands-stc"]["steps_mean"] == 32.0  # the optimum
+    assert rows["frontier"]["steps_std"] == 0.0  # the static task has no randomness: every episode alike
+    assert rows["frontier"]["steps_mean"] <= 1.05 * 32
 
 
 def test_memory_and_guided_reuse_moving_episodes() -> None:
@@ -149,7 +146,7 @@ def test_headline_numbers_regression() -> None:
         policy_dir=REPO / "policies",
     )  # fmt: skip
     static = r["study"]["static"]["rows"]["frontier"]
-    assert static["completion_rate"] == 1.0 and static["steps_mean"] == 35.0  # ≤ 1.05 × 35
+    assert static["completion_rate"] == 1.0 and static["steps_mean"] <= 33.0  # ≤ 1.05 × 32
     moving = r["study"]["moving"]["rows"]
     best = moving["frontier"]
     # measured on seeds 0..99 when this test was written: frontier 39.15 ± 2.99 (max 54), stc 41.79 ± 4.79
