@@ -274,11 +274,19 @@ class Navigator:
         target: tuple[int, int],
         busy1: NDArray[np.bool_],
         max_time: int | None = None,
+        wall: NDArray[np.bool_] | None = None,
     ) -> tuple[int, int]:
-        """(action, arrival step at ``target``) on the quickest legal route; (STAY, −1) if unreachable."""
+        """(action, arrival step at ``target``) on the quickest legal route; (STAY, −1) if unreachable.
+
+        ``wall`` cells (drones that stand still) are not entered at any step when a route around them
+        exists; otherwise they count as held at the first step only."""
         goal = np.zeros_like(free)
         goal[target[0], target[1]] = True
-        arr, gt = self.arrivals(free, b, pos, goal, busy1, max_time=max_time)
+        gt = -1
+        if wall is not None and wall.any():
+            arr, gt = self.arrivals(free, b, pos, goal, busy1, busy=wall, max_time=max_time)
+        if gt < 0:
+            arr, gt = self.arrivals(free, b, pos, goal, busy1, max_time=max_time)
         if gt < 0:
             return STAY, -1
         nr, nc, a = _first_cell(arr, int(pos[0]), int(pos[1]), int(target[0]), int(target[1]))
@@ -305,11 +313,17 @@ class Navigator:
         busy1: NDArray[np.bool_],
         heading: tuple[int, int] = (0, 0),
         prev: tuple[int, int] = (-1, -1),
+        wall: NDArray[np.bool_] | None = None,
     ) -> tuple[int, tuple[int, int] | None, int]:
-        """(action, goal cell, arrival) toward the goal cell reached first (ties: see ``_pick_goal``)."""
+        """(action, goal cell, arrival) toward the goal cell reached first (ties: see ``_pick_goal``;
+        ``wall``: as in :meth:`step_to`)."""
         if not goal.any():
             return STAY, None, -1
-        arr, gt = self.arrivals(free, b, pos, goal, busy1)
+        gt = -1
+        if wall is not None and wall.any():
+            arr, gt = self.arrivals(free, b, pos, goal, busy1, busy=wall)
+        if gt < 0:
+            arr, gt = self.arrivals(free, b, pos, goal, busy1)
         if gt < 0:
             return STAY, None, -1
         gr, gc = _pick_goal(
@@ -367,6 +381,10 @@ class PathFollower:
         self.target: NDArray[np.int64] = np.zeros((0, 0, 2), np.int64)
         self.heading: NDArray[np.int64] = np.zeros((0, 0, 2), np.int64)
         self.stuck: NDArray[np.int64] = np.zeros((0, 0), np.int64)
+        #: steps each drone has stood still (a still drone is routed around, not waited for)
+        self.still: NDArray[np.int64] = np.zeros((0, 0), np.int64)
+        self._last_pos: NDArray[np.int64] = np.zeros((0, 0, 2), np.int64)
+        self._last_t: NDArray[np.int64] = np.zeros(0, np.int64)
 
     # --- to implement
     def plan(self, sim: Any, b: int) -> list[NDArray[np.int64]]:
@@ -385,6 +403,9 @@ class PathFollower:
             self.target = np.array(sim.pos, copy=True)
             self.heading = np.zeros((B, k, 2), np.int64)
             self.stuck = np.zeros((B, k), np.int64)
+            self.still = np.zeros((B, k), np.int64)
+            self._last_pos = np.array(sim.pos, copy=True)
+            self._last_t = np.array(sim.t, copy=True)
             env_ids = None
         for b in _envs(sim, env_ids):
             self.paths[b] = [np.asarray(p, dtype=np.int64).reshape(-1, 2) for p in self.plan(sim, b)]
@@ -393,6 +414,9 @@ class PathFollower:
             self.target[b] = sim.pos[b]
             self.heading[b] = 0
             self.stuck[b] = 0
+            self.still[b] = 0
+            self._last_pos[b] = sim.pos[b]
+            self._last_t[b] = sim.t[b]
 
     def act(self, sim: Any) -> NDArray[np.int64]:
         if len(self.paths) != sim.B or self.target.shape != (sim.B, sim.k, 2):
@@ -420,10 +444,22 @@ class PathFollower:
             return None
         return int(path[j, 0]), int(path[j, 1])
 
+    def _track_still(self, sim: Any, b: int) -> None:
+        """Count the steps each drone of env b has not moved (once per sim step)."""
+        t = int(sim.t[b])
+        if t == self._last_t[b]:
+            return
+        same = (sim.pos[b] == self._last_pos[b]).all(axis=1)
+        self.still[b] = np.where(same, self.still[b] + 1, 0)
+        self._last_pos[b] = sim.pos[b]
+        self._last_t[b] = t
+
     def _act_env(self, sim: Any, b: int) -> NDArray[np.int64]:
         k = sim.k
         free = sim.free
         pos = sim.pos[b]
+        if k > 1:
+            self._track_still(sim, b)
         acts = np.full(k, STAY, dtype=np.int64)
         chosen: list[tuple[int, int]] = []
         claimed = np.zeros(free.shape, dtype=bool)
@@ -431,13 +467,24 @@ class PathFollower:
         for i in range(k):
             p = (int(pos[i, 0]), int(pos[i, 1]))
             busy1 = busy_first_step(pos, i, chosen, free.shape)
+            # drones that stood still last step, or chose to stay now, are gone around, not waited for:
+            # two drones each waiting for the other to clear its cell would wait forever
+            wall: NDArray[np.bool_] | None = None
+            if k > 1:
+                wall = np.zeros(free.shape, dtype=bool)
+                for j in range(k):
+                    if j == i:
+                        continue
+                    stays = j < i and chosen[j] == (int(pos[j, 0]), int(pos[j, 1]))
+                    if self.still[b, j] >= 1 or stays:
+                        wall[pos[j, 0], pos[j, 1]] = True
             act = STAY
             got = False
             for _ in range(4):
                 tgt = self.next_target(sim, b, i)
                 if tgt is None:
                     break
-                act, arrival = self.nav.step_to(free, b, p, tgt, busy1)
+                act, arrival = self.nav.step_to(free, b, p, tgt, busy1, wall=wall)
                 # slower than the patience allows? compare with the trip without any shadow
                 slow = arrival > abs(tgt[0] - p[0]) + abs(tgt[1] - p[1]) + self.patience
                 if slow and arrival > self.nav.free_distance(free, p, tgt) + self.patience:
@@ -466,15 +513,15 @@ class PathFollower:
                     mine = goal & (dist[i] <= others)
                     if mine.any():
                         act, g, _ = self.nav.nearest(
-                            free, sim.covered[b], b, p, mine, busy1, tuple(self.heading[b, i]), prev
+                            free, sim.covered[b], b, p, mine, busy1, tuple(self.heading[b, i]), prev, wall
                         )
                 if g is None:
                     act, g, _ = self.nav.nearest(
-                        free, sim.covered[b], b, p, goal, busy1, tuple(self.heading[b, i]), prev
+                        free, sim.covered[b], b, p, goal, busy1, tuple(self.heading[b, i]), prev, wall
                     )
                 if g is None:
                     goal = free & ~sim.covered[b]
-                    act, g, _ = self.nav.nearest(free, sim.covered[b], b, p, goal, busy1)
+                    act, g, _ = self.nav.nearest(free, sim.covered[b], b, p, goal, busy1, wall=wall)
                 if g is not None:
                     self.target[b, i] = g
                     claimed[g] = True

@@ -1,0 +1,57 @@
+"""Two drones heading through each other's cell: the shared follower goes around a still drone."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from farmcover.config import FieldSection, FleetSection, InlineGrid, Scenario, load_scenario
+from farmcover.evaluate.rollout import rollout
+from farmcover.planners import get_planner
+from farmcover.planners.base import PathFollower
+from farmcover.sim import Sim
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+class CrossingWalks(PathFollower):
+    """Drone 0 at (0, 1) must pass (0, 2) where drone 1 stands, and drone 1 must pass (0, 1)."""
+
+    name = "crossing"
+
+    def plan(self, sim: Any, b: int) -> list[np.ndarray]:
+        return [
+            np.array([(0, 2), (0, 3), (1, 3), (1, 2)], np.int64),
+            np.array([(0, 1), (0, 0), (1, 0), (1, 1)], np.int64),
+        ]
+
+
+def test_head_on_drones_do_not_wait_for_each_other() -> None:
+    # 2×4, no shadow. Waiting one step for the other drone to leave looks quicker (3 steps to (0, 3))
+    # than the detour (4 steps), so before the fix both drones waited for ever.
+    sc = Scenario(
+        field=FieldSection(grid=InlineGrid(rows=2, cols=4)),
+        fleet=FleetSection(count=2, start=[(0, 1), (0, 2)]),
+    )
+    sim = Sim(sc, batch_size=1)
+    sim.reset(seeds=[0])
+    pol = CrossingWalks()
+    pol.reset(sim)
+    while not sim.done[0] and sim.t[0] < 20:
+        sim.step(pol.act(sim))
+    assert sim.n_covered[0] == 8
+    # one step waiting (both drones still at t=1), then 6 cells in at most 6 more steps
+    assert sim.t[0] <= 7
+    assert sim.collisions[0].sum() == 0
+
+
+@pytest.mark.parametrize(("name", "seed"), [("guided", 12), ("partition-stc", 79)])
+def test_study_2drones_episode_that_deadlocked(name: str, seed: int) -> None:
+    # guided seed 12 ran 400 steps at 33/36 cells; partition-stc seed 79 took 192 steps (mean ~24)
+    sc = load_scenario(SCENARIOS / "study_6x6_moving_2drones.yaml")
+    (m,) = rollout(sc, get_planner(name), episodes=1, seed=seed)
+    assert m.completed
+    assert m.steps <= 40
