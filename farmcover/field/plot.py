@@ -50,6 +50,9 @@ def save_field_png(grid: FieldGrid, path: str | Path, *, dpi: int = 120) -> Path
         ax.set_title(f"{grid.name}: {grid.describe()}", fontsize=9)
         ax.set_xlabel(f"x (m, {grid.crs})" if grid.crs else "x (m)")
         ax.set_ylabel("y (m)")
+        # UTM eastings are 6–7 digits: show them relative to an offset and slanted so they never overlap
+        ax.ticklabel_format(useOffset=True, style="plain")
+        ax.tick_params(axis="x", labelrotation=30)
         fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".png", dir=out.parent)
         os.close(fd)
         try:
