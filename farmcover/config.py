@@ -522,5 +522,5 @@ def default_scenario_path() -> Path:
 
 
 def lower_bound_steps(free_cells: int, drones: int) -> int:
-    """Fewest steps for ``drones`` drones to cover ``free_cells`` cells, start cells covered: ceil((free−k)/k)."""
+    """Fewest steps for ``drones`` drones to cover ``free_cells`` cells (starts covered): ceil((free−k)/k)."""
     return max(0, math.ceil((free_cells - drones) / drones))

@@ -73,6 +73,7 @@ def evaluate(
     trust_model: bool = typer.Option(
         False, "--trust-model", help="Load --policy with PPO.load (unpickles it: only for your own files)."
     ),
+    gif: Path | None = typer.Option(None, "--gif", help="Also write the first episode as an animated GIF."),
 ) -> None:
     """Evaluate a planner on fixed seeds: steps to full coverage, completion, revisits, collisions."""
     from farmcover.config import load_scenario
@@ -91,6 +92,13 @@ def evaluate(
     s = seed if seed is not None else sc.evaluation.seed
     label = str(planner) if policy_path is None else f"policy {policy_path}"
     report(sc, policy, label, n, s, as_json)
+    if gif is not None:
+        from farmcover.render import save_gif
+        from farmcover.render.episode import episode_frames
+
+        save_gif(episode_frames(sc, policy, s), gif)
+        if not as_json:
+            typer.echo(f"wrote {gif}")
 
 
 def register(app: typer.Typer) -> None:

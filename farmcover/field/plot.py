@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from farmcover.atomic import atomic_path
 from farmcover.errors import FarmcoverError
 from farmcover.field.grid import FieldGrid
 
@@ -53,14 +52,8 @@ def save_field_png(grid: FieldGrid, path: str | Path, *, dpi: int = 120) -> Path
         # UTM eastings are 6–7 digits: show them relative to an offset and slanted so they never overlap
         ax.ticklabel_format(useOffset=True, style="plain")
         ax.tick_params(axis="x", labelrotation=30)
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".png", dir=out.parent)
-        os.close(fd)
-        try:
+        with atomic_path(out, suffix=".png") as tmp:
             fig.savefig(tmp, dpi=dpi, format="png")
-            os.replace(tmp, out)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
     finally:
         plt.close(fig)
     return out

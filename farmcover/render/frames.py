@@ -8,14 +8,13 @@ filled square of its colour with a dark border. Row 0 (north) is at the top.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from farmcover.atomic import atomic_path
 from farmcover.errors import FarmcoverError
 
 #: colours (RGB uint8) of the frame elements
@@ -104,12 +103,6 @@ def save_gif(frames: Iterable[np.ndarray], path: str | Path, fps: float = 8.0, l
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise FarmcoverError(f"{path}: folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".gif", dir=folder)
-    os.close(fd)
-    try:
+    with atomic_path(path, suffix=".gif") as tmp:
         iio.imwrite(tmp, np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=loop)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path

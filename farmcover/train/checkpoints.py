@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import os
 import re
-import tempfile
 from pathlib import Path
 
 from stable_baselines3 import PPO
+
+from farmcover.atomic import atomic_open
 
 _NAME = re.compile(r"^model_(\d+)\.zip$")
 
@@ -44,17 +44,8 @@ def list_checkpoints(folder: Path) -> list[tuple[int, Path]]:
 def save_model_atomic(model: PPO, path: Path) -> Path:
     """Save ``model`` to ``path`` through a temporary file and :func:`os.replace`."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            model.save(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with atomic_open(path, "wb") as fh:
+        model.save(fh)  # type: ignore[arg-type]  # a binary file object, as SB3 accepts
     return path
 
 

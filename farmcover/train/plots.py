@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import csv
-import os
-import tempfile
 from pathlib import Path
+
+from farmcover.atomic import atomic_path
 
 
 def _column(rows: list[dict[str, str]], key: str) -> tuple[list[float], list[float]]:
@@ -38,13 +38,9 @@ def learning_curve(metrics_csv: Path, png: Path) -> Path:
     ax2.set_ylabel("evaluation completion rate", color="tab:green")
     ax.set_title(f"learning curve: {metrics_csv.parent.name}")
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(prefix=f".{png.stem}.", suffix=".png", dir=png.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, png)
+        with atomic_path(png, suffix=".png") as tmp:
+            fig.savefig(tmp, format="png")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return png

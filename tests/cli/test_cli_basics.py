@@ -35,3 +35,16 @@ def test_user_error_is_one_line_exit_2(tmp_path: Path) -> None:
 def test_missing_file_is_user_error(capsys, tmp_path: Path) -> None:
     assert main(["validate", str(tmp_path / "nope.yaml")]) == 2
     assert "scenario file not found" in capsys.readouterr().err
+
+
+def test_evaluate_writes_episode_gif(tmp_path: Path, scenarios_dir: Path) -> None:
+    import imageio.v3 as iio
+
+    gif = tmp_path / "episode.gif"
+    scen = str(scenarios_dir / "study_6x6_static.yaml")
+    assert (
+        main(["evaluate", scen, "--planner", "islands-stc", "--episodes", "1", "--json", "--gif", str(gif)])
+        == 0
+    )
+    frames = iio.imread(gif, index=None)
+    assert frames.shape[0] == 33  # the state after reset, then one frame per step of the 32-step optimum
