@@ -22,7 +22,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from farmcover.benchmark.study import _fmt, evaluate_method, scenarios_dir
+from farmcover.benchmark.study import _fmt, evaluate_method, scenarios_dir, write_report
 from farmcover.config import CloudsSection, Scenario, load_scenario
 from farmcover.errors import FarmcoverError
 
@@ -183,18 +183,4 @@ def results_markdown(results: dict[str, Any]) -> str:
 
 def write_results(results: dict[str, Any], out_dir: str | Path, stem: str = "fields") -> list[Path]:
     """Write ``<stem>.json`` and ``<stem>.md`` into ``out_dir`` atomically."""
-    import json
-
-    d = Path(out_dir)
-    d.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name, text in (
-        (f"{stem}.json", json.dumps(results, indent=1, default=str) + "\n"),
-        (f"{stem}.md", results_markdown(results)),
-    ):
-        path = d / name
-        tmp = d / f".{name}.tmp{os.getpid()}"
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-        written.append(path)
-    return written
+    return write_report(results, results_markdown(results), out_dir, stem)

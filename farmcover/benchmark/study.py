@@ -383,20 +383,24 @@ def results_markdown(results: dict[str, Any]) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_results(results: dict[str, Any], out_dir: str | Path, stem: str = "study") -> list[Path]:
-    """Write ``<stem>.json`` and ``<stem>.md`` into ``out_dir`` atomically; returns the paths."""
+def write_report(results: dict[str, Any], markdown: str, out_dir: str | Path, stem: str) -> list[Path]:
+    """Write ``<stem>.json`` (the results) and ``<stem>.md`` (the tables) into ``out_dir`` atomically."""
     import json
+
+    from farmcover.atomic import write_text_atomic
 
     d = Path(out_dir)
     d.mkdir(parents=True, exist_ok=True)
     written = []
     for name, text in (
         (f"{stem}.json", json.dumps(results, indent=1, default=str) + "\n"),
-        (f"{stem}.md", results_markdown(results)),
+        (f"{stem}.md", markdown),
     ):
-        path = d / name
-        tmp = d / f".{name}.tmp{os.getpid()}"
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-        written.append(path)
+        write_text_atomic(d / name, text)
+        written.append(d / name)
     return written
+
+
+def write_results(results: dict[str, Any], out_dir: str | Path, stem: str = "study") -> list[Path]:
+    """Write ``<stem>.json`` and ``<stem>.md`` into ``out_dir`` atomically; returns the paths."""
+    return write_report(results, results_markdown(results), out_dir, stem)
