@@ -428,7 +428,61 @@ class PathFollower:
                 continue
             self.replan(sim, b)
             out[b] = self._act_env(sim, b)
+            if sim.k > 1 and self._swap_deadlocked(sim, b, out[b]):
+                out[b] = self._act_env(sim, b)
         return out
+
+    def _paths_changed(self, b: int) -> None:
+        """Hook: the walks of env b were changed in place by the follower (caches to rebuild)."""
+
+    def _swap_deadlocked(self, sim: Any, b: int, acts: NDArray[np.int64]) -> bool:
+        """Two drones that have both stood still for 2 steps, each with a target it cannot reach without
+        passing the other's cell (a passage one drone wide), swap their walks and targets when that makes
+        both reachable. Returns True when a pair swapped."""
+        pos = sim.pos[b]
+        k = sim.k
+        free = sim.free
+        cov = sim.covered[b]
+        swapped = False
+        for i in range(k):
+            for j in range(i + 1, k):
+                if acts[i] != STAY or acts[j] != STAY or self.still[b, i] < 2 or self.still[b, j] < 2:
+                    continue
+                ti = (int(self.target[b, i, 0]), int(self.target[b, i, 1]))
+                tj = (int(self.target[b, j, 0]), int(self.target[b, j, 1]))
+                if cov[ti] or cov[tj]:
+                    continue
+                pi = (int(pos[i, 0]), int(pos[i, 1]))
+                pj = (int(pos[j, 0]), int(pos[j, 1]))
+                if (
+                    self._reachable_around(free, pi, ti, pj)
+                    or self._reachable_around(free, pj, tj, pi)
+                    or not self._reachable_around(free, pi, tj, pj)
+                    or not self._reachable_around(free, pj, ti, pi)
+                ):
+                    continue
+                paths = list(self.paths[b])
+                paths[i], paths[j] = paths[j], paths[i]
+                self.paths[b] = paths
+                for arr in (self.ptr[b], self.target[b]):
+                    arr[[i, j]] = arr[[j, i]]
+                d = self.deferred[b]
+                d[i], d[j] = d[j], d[i]
+                self._paths_changed(b)
+                swapped = True
+        return swapped
+
+    @staticmethod
+    def _reachable_around(
+        free: NDArray[np.bool_], src: tuple[int, int], dst: tuple[int, int], other: tuple[int, int]
+    ) -> bool:
+        """Is ``dst`` reachable from ``src`` without entering ``other`` (shadows ignored)?"""
+        if dst == other:
+            return False
+        f = free.copy()
+        f[other] = False
+        d = bfs_distance(f, np.array([src], dtype=np.int64))
+        return bool(d[dst] >= 0)
 
     # --- internals
     def next_target(self, sim: Any, b: int, i: int) -> tuple[int, int] | None:

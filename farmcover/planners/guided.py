@@ -170,6 +170,9 @@ class GuidedPlanner(PathFollower):
             self._last_plan[b] = int(sim.t[b])
             self.replans[b] = 0
 
+    def _paths_changed(self, b: int) -> None:
+        self._dirty[b] = True
+
     def _concat(self, b: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Env b's walks as one array plus offsets (rebuilt when the walks change)."""
         while len(self._cat) < len(self.paths):

@@ -8,7 +8,15 @@ from typing import Any
 import numpy as np
 import pytest
 
-from farmcover.config import FieldSection, FleetSection, InlineGrid, Scenario, load_scenario
+from farmcover.config import (
+    CloudsSection,
+    EpisodeSection,
+    FieldSection,
+    FleetSection,
+    InlineGrid,
+    Scenario,
+    load_scenario,
+)
 from farmcover.evaluate.rollout import rollout
 from farmcover.planners import get_planner
 from farmcover.planners.base import PathFollower
@@ -55,3 +63,29 @@ def test_study_2drones_episode_that_deadlocked(name: str, seed: int) -> None:
     (m,) = rollout(sc, get_planner(name), episodes=1, seed=seed)
     assert m.completed
     assert m.steps <= 40
+
+
+def _door(model: str) -> Scenario:
+    # two 5×3 rooms joined by a one-cell door at (2, 3): drones meeting in the door cannot pass each other
+    blocked = [(r, 3) for r in range(5) if r != 2]
+    clouds = CloudsSection(model="grid", count=2, move_every=2) if model == "grid" else CloudsSection()
+    return Scenario(
+        field=FieldSection(grid=InlineGrid(rows=5, cols=7, blocked=blocked)),
+        fleet=FleetSection(count=2, start=[(1, 0), (4, 6)]),
+        clouds=clouds,
+        episode=EpisodeSection(max_steps=300),
+    )
+
+
+def test_drones_meeting_in_a_door_swap_walks() -> None:
+    # the shared STC cycle sends drone 0 east and drone 1 west through the door; they met in it and
+    # waited for each other until max_steps (300). Now they swap walks: 18 steps, bound 15.
+    (m,) = rollout(_door("none"), get_planner("stc"), episodes=1, seed=0)
+    assert m.completed and m.steps == 18
+
+
+@pytest.mark.parametrize("name", ["stc", "islands-stc", "partition-stc", "guided", "frontier"])
+def test_door_with_moving_obstacles_completes(name: str) -> None:
+    ms = rollout(_door("grid"), get_planner(name), episodes=3, seed=0)
+    assert all(m.completed for m in ms)
+    assert max(m.steps for m in ms) <= 60
