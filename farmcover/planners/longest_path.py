@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from farmcover.planners.base import Navigator, _envs, busy_first_step, moved_to
+from farmcover.planners.base import Navigator, PathFollower, _envs, busy_first_step, moved_to
 from farmcover.planners.gridpaths import count_turns
 from farmcover.sim.actions import STAY, action_towards
 
@@ -157,6 +157,10 @@ class LongestPathPlanner:
         self.goal: NDArray[np.int64] = np.zeros((0, 0, 2), np.int64)
         #: number of plans made per env since its reset
         self.n_plans: NDArray[np.int64] = np.zeros(0, np.int64)
+        #: steps each drone has stood still
+        self.still: NDArray[np.int64] = np.zeros((0, 0), np.int64)
+        self._last_pos: NDArray[np.int64] = np.zeros((0, 0, 2), np.int64)
+        self._last_t: NDArray[np.int64] = np.zeros(0, np.int64)
 
     def reset(self, sim: Any, env_ids: NDArray[np.int64] | None = None) -> None:
         if len(self.plans) != sim.B:
@@ -164,12 +168,18 @@ class LongestPathPlanner:
             self.ptr = [[0] * sim.k for _ in range(sim.B)]
             self.n_plans = np.zeros(sim.B, np.int64)
             self.goal = np.full((sim.B, sim.k, 2), -1, np.int64)
+            self.still = np.zeros((sim.B, sim.k), np.int64)
+            self._last_pos = np.array(sim.pos, copy=True)
+            self._last_t = np.array(sim.t, copy=True)
             env_ids = None
         for b in _envs(sim, env_ids):
             self.plans[b] = [np.zeros((0, 2), np.int64)] * sim.k
             self.ptr[b] = [0] * sim.k
             self.n_plans[b] = 0
             self.goal[b] = -1
+            self.still[b] = 0
+            self._last_pos[b] = sim.pos[b]
+            self._last_t[b] = sim.t[b]
 
     def _claimed(self, b: int, i: int, shape: tuple[int, int]) -> NDArray[np.bool_]:
         out = np.zeros(shape, bool)
@@ -233,7 +243,37 @@ class LongestPathPlanner:
                         self.goal[b, i] = np.array(cell)
                 out[b, i] = act
                 chosen.append(moved_to(p, act))
+            if sim.k > 1:
+                self._unlock(sim, b, out[b])
         return out
+
+    def _unlock(self, sim: Any, b: int, acts: NDArray[np.int64]) -> None:
+        """Two drones bound for goals beyond each other in a passage one cell wide wait for each other
+        for ever: once both have stood still for 2 steps, they swap goals when that lets both pass."""
+        t = int(sim.t[b])
+        if t != self._last_t[b]:
+            same = (sim.pos[b] == self._last_pos[b]).all(axis=1)
+            self.still[b] = np.where(same, self.still[b] + 1, 0)
+            self._last_pos[b] = sim.pos[b]
+            self._last_t[b] = t
+        pos, g = sim.pos[b], self.goal[b]
+        around = PathFollower._reachable_around
+        for i in range(sim.k):
+            for j in range(i + 1, sim.k):
+                if acts[i] != STAY or acts[j] != STAY or min(self.still[b, i], self.still[b, j]) < 2:
+                    continue
+                if g[i, 0] < 0 or g[j, 0] < 0:
+                    continue
+                pi, pj = (int(pos[i, 0]), int(pos[i, 1])), (int(pos[j, 0]), int(pos[j, 1]))
+                gi, gj = (int(g[i, 0]), int(g[i, 1])), (int(g[j, 0]), int(g[j, 1]))
+                free = sim.free
+                if (
+                    not around(free, pi, gi, pj)
+                    and not around(free, pj, gj, pi)
+                    and around(free, pi, gj, pj)
+                    and around(free, pj, gi, pi)
+                ):
+                    g[[i, j]] = g[[j, i]]
 
 
 __all__ = ["LongestPathPlanner", "count_turns", "longest_path"]

@@ -89,3 +89,10 @@ def test_door_with_moving_obstacles_completes(name: str) -> None:
     ms = rollout(_door("grid"), get_planner(name), episodes=3, seed=0)
     assert all(m.completed for m in ms)
     assert max(m.steps for m in ms) <= 60
+
+
+def test_longest_path_drones_meeting_in_a_door_swap_goals() -> None:
+    # seed 18: both drones headed for the nearest uncovered cell on the other side met in the door and
+    # waited until max_steps (300)
+    (m,) = rollout(_door("grid"), get_planner("longest-path"), episodes=1, seed=18)
+    assert m.completed and m.steps <= 60
