@@ -146,12 +146,12 @@ def test_headline_numbers_regression() -> None:
         policy_dir=REPO / "policies",
     )  # fmt: skip
     static = r["study"]["static"]["rows"]["frontier"]
-    assert static["completion_rate"] == 1.0 and static["steps_mean"] <= 33.0  # ≤ 1.05 × 32
+    assert static["completion_rate"] == 1.0 and static["steps_mean"] == 32.0  # the optimum
     moving = r["study"]["moving"]["rows"]
     best = moving["frontier"]
-    # measured on seeds 0..99 when this test was written: frontier 39.15 ± 2.99 (max 54), stc 41.79 ± 4.79
+    # measured on seeds 0..99: frontier 37.72 ± 2.52 (max 46), stc 41.79 ± 4.79
     assert best["completion_rate"] == 1.0
-    assert best["steps_mean"] == pytest.approx(39.15, abs=1.0)
+    assert best["steps_mean"] == pytest.approx(37.72, abs=1.0)
     assert best["steps_max"] <= 63 and best["steps_std"] <= 5.0
     assert moving["stc"]["completion_rate"] == 1.0
     assert moving["stc"]["steps_mean"] == pytest.approx(41.79, abs=1.5)
@@ -165,7 +165,7 @@ def test_headline_numbers_regression() -> None:
         assert ppo["steps_max"] <= 100
     two = r["multi"]["study_6x6_moving_2drones"]["rows"]["frontier"]
     assert two["completion_rate"] == 1.0
-    assert two["ratio_to_lower_bound_mean"] == pytest.approx(1.263, abs=0.06)
+    assert two["ratio_to_lower_bound_mean"] == pytest.approx(1.176, abs=0.06)
     four = r["multi"]["study_6x6_moving_4drones"]["rows"]["frontier"]
     assert four["completion_rate"] == 1.0 and four["ratio_to_lower_bound_mean"] == pytest.approx(
         1.369, abs=0.1
