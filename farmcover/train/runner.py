@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import platform
 import signal
@@ -335,9 +336,12 @@ def train(
     write_atomic(run_dir / "eval.json", json.dumps(evaluation, indent=2))
     _finish_artifacts(run_dir, frames, say)
     rate = (steps - steps_start) / max(learn_s, 1e-9)
+    ratio = ev.ratio_to_lower_bound_mean
+    ratio_text = f"{ratio:.3f}" if math.isfinite(ratio) else "– (no episode completed)"
     say(
         f"trained {steps} steps in {wall:.1f} s ({rate:,.0f} agent-steps/s); completion "
-        f"{ev.completion_rate:.2f}, steps/lower bound {ev.ratio_to_lower_bound_mean:.3f} → {model_path}"
+        f"{ev.completion_rate:.2f}, coverage {ev.coverage_mean:.3f}, steps/lower bound {ratio_text} "
+        f"→ {model_path}"
     )
     return TrainResult(run_dir, model_path, steps, wall, rate, resumed_from, evaluation)
 
