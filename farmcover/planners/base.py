@@ -186,30 +186,30 @@ def _first_cell(arr: NDArray[np.int32], sr: int, sc: int, gr: int, gc: int) -> t
 
 
 @numba.njit(cache=True)
-def _pick_goal(
+def _score_pick(
     arr: NDArray[np.int32],
     goal: NDArray[np.bool_],
-    goal_time: int,
+    gt: int,
     free: NDArray[np.bool_],
     covered: NDArray[np.bool_],
+    risk: NDArray[np.float32],
     sr: int,
     sc: int,
     hr: int,
     hc: int,
     prev_r: int,
     prev_c: int,
+    slack: int,
+    w: NDArray[np.float64],
 ) -> tuple[int, int]:
-    """Among the goals reached first: the previous goal, else the one whose first move keeps the heading,
-    else the one with most covered or blocked neighbours (it would be left behind as a hole), else first."""
+    """Goal of lowest score among those reached by ``gt + slack``; ``w`` = (prev, keep, walls, risk)."""
     H, W = arr.shape
     best_r, best_c = -1, -1
-    best_key = -1
+    best = 1e18
     for r in range(H):
         for c in range(W):
-            if not goal[r, c] or arr[r, c] != goal_time:
+            if not goal[r, c] or arr[r, c] > gt + slack:
                 continue
-            if r == prev_r and c == prev_c:
-                return r, c
             walls = 0
             for d in range(4):
                 nr, nc = r + _DR[d], c + _DC[d]
@@ -217,11 +217,21 @@ def _pick_goal(
                     walls += 1
             fr, fc, _ = _first_cell(arr, sr, sc, r, c)
             keep = 1 if (fr - sr == hr and fc - sc == hc and (hr != 0 or hc != 0)) else 0
-            key = keep * 8 + walls
-            if key > best_key:
-                best_key = key
+            s = float(arr[r, c] - gt)
+            if r == prev_r and c == prev_c:
+                s -= w[0]
+            s -= w[1] * keep + w[2] * walls + w[3] * risk[r, c]
+            if s < best:
+                best = s
                 best_r, best_c = r, c
     return best_r, best_c
+
+
+#: ``_score_pick`` weights of the shared navigator: the previous goal first, then keeping the heading,
+#: then the most covered or blocked neighbours (a cell that would be left behind as a hole); no shadow
+#: risk. At most 4 walls (weight 1) stay below one heading bonus (8), below the previous goal (100):
+#: the order is lexicographic, ties going to the first cell in row-major order.
+_NEAREST_WEIGHTS = np.array([100.0, 8.0, 1.0, 0.0], dtype=np.float64)
 
 
 class Navigator:
@@ -315,7 +325,7 @@ class Navigator:
         prev: tuple[int, int] = (-1, -1),
         wall: NDArray[np.bool_] | None = None,
     ) -> tuple[int, tuple[int, int] | None, int]:
-        """(action, goal cell, arrival) toward the goal cell reached first (ties: see ``_pick_goal``;
+        """(action, goal cell, arrival) toward the goal cell reached first (ties: see ``_NEAREST_WEIGHTS``;
         ``wall``: as in :meth:`step_to`)."""
         if not goal.any():
             return STAY, None, -1
@@ -326,9 +336,11 @@ class Navigator:
             arr, gt = self.arrivals(free, b, pos, goal, busy1)
         if gt < 0:
             return STAY, None, -1
-        gr, gc = _pick_goal(
-            arr, goal, gt, free, covered, int(pos[0]), int(pos[1]), heading[0], heading[1], prev[0], prev[1]
-        )
+        no_risk = np.zeros(free.shape, dtype=np.float32)
+        gr, gc = _score_pick(
+            arr, goal, gt, free, covered, no_risk, int(pos[0]), int(pos[1]),
+            int(heading[0]), int(heading[1]), int(prev[0]), int(prev[1]), 0, _NEAREST_WEIGHTS,
+        )  # fmt: skip
         nr, nc, a = _first_cell(arr, int(pos[0]), int(pos[1]), gr, gc)
         act = int(action_towards(np.array(pos), np.array([nr, nc]))) if a == 1 else STAY
         return act, (gr, gc), int(gt)

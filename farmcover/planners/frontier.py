@@ -22,54 +22,11 @@ from __future__ import annotations
 
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from farmcover.planners.base import _DC, _DR, UNREACHED, Navigator, PathFollower, _first_cell
+from farmcover.planners.base import UNREACHED, Navigator, PathFollower, _first_cell, _score_pick
 from farmcover.sim.actions import STAY, action_towards
-
-
-@numba.njit(cache=True)
-def _score_pick(
-    arr: NDArray[np.int32],
-    goal: NDArray[np.bool_],
-    gt: int,
-    free: NDArray[np.bool_],
-    covered: NDArray[np.bool_],
-    risk: NDArray[np.float32],
-    sr: int,
-    sc: int,
-    hr: int,
-    hc: int,
-    prev_r: int,
-    prev_c: int,
-    slack: int,
-    w: NDArray[np.float64],
-) -> tuple[int, int]:
-    """Goal of lowest score among those reached by ``gt + slack``; ``w`` = (prev, keep, walls, risk)."""
-    H, W = arr.shape
-    best_r, best_c = -1, -1
-    best = 1e18
-    for r in range(H):
-        for c in range(W):
-            if not goal[r, c] or arr[r, c] > gt + slack:
-                continue
-            walls = 0
-            for d in range(4):
-                nr, nc = r + _DR[d], c + _DC[d]
-                if not (0 <= nr < H and 0 <= nc < W) or not free[nr, nc] or covered[nr, nc]:
-                    walls += 1
-            fr, fc, _ = _first_cell(arr, sr, sc, r, c)
-            keep = 1 if (fr - sr == hr and fc - sc == hc and (hr != 0 or hc != 0)) else 0
-            s = float(arr[r, c] - gt)
-            if r == prev_r and c == prev_c:
-                s -= w[0]
-            s -= w[1] * keep + w[2] * walls + w[3] * risk[r, c]
-            if s < best:
-                best = s
-                best_r, best_c = r, c
-    return best_r, best_c
 
 
 class _RiskNavigator(Navigator):
