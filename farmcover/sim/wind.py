@@ -266,14 +266,23 @@ def _inside(x: float, y: float, px: float, py: float, ia: float, ib: float, ct: 
 
 
 @numba.njit(cache=True)
-def _paint_ellipse(mask, px, py, a, bb, ct, st):
-    H, W = mask.shape
+def _cell_box(x_lo, x_hi, y_lo, y_hi, a, bb, ct, st, H, W):
+    """Rows ``r0..r1`` and cols ``c0..c1`` of the cells whose centre may lie inside the ellipse (semi-axes
+    ``a``, ``bb``, heading cos/sin ``ct``, ``st``) with its centre anywhere in ``[x_lo, x_hi] × [y_lo, y_hi]``
+    (a cloud swept along its path, or one position when lo == hi), clipped to the grid."""
     ex = math.sqrt((a * ct) ** 2 + (bb * st) ** 2)
     ey = math.sqrt((a * st) ** 2 + (bb * ct) ** 2)
-    c0 = max(0, math.ceil(px - ex - 0.5 - 1e-9))
-    c1 = min(W - 1, math.floor(px + ex - 0.5 + 1e-9))
-    r0 = max(0, math.ceil(py - ey - 0.5 - 1e-9))
-    r1 = min(H - 1, math.floor(py + ey - 0.5 + 1e-9))
+    c0 = max(0, math.ceil(x_lo - ex - 0.5 - 1e-9))
+    c1 = min(W - 1, math.floor(x_hi + ex - 0.5 + 1e-9))
+    r0 = max(0, math.ceil(y_lo - ey - 0.5 - 1e-9))
+    r1 = min(H - 1, math.floor(y_hi + ey - 0.5 + 1e-9))
+    return r0, r1, c0, c1
+
+
+@numba.njit(cache=True)
+def _paint_ellipse(mask, px, py, a, bb, ct, st):
+    H, W = mask.shape
+    r0, r1, c0, c1 = _cell_box(px, px, py, py, a, bb, ct, st, H, W)
     ia = 1.0 / (a * a)
     ib = 1.0 / (bb * bb)
     for r in range(r0, r1 + 1):
@@ -445,12 +454,7 @@ def _blur_cloud(q, px, py, A, Bb, cth, sth, sg):
     ia = 1.0 / (A * A)
     ib = 1.0 / (Bb * Bb)
     if sg < 1e-9:  # no spread: the exact 0/1 test of the step
-        ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2)
-        ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2)
-        c0 = max(0, math.ceil(px - ex - 0.5 - 1e-9))
-        c1 = min(W - 1, math.floor(px + ex - 0.5 + 1e-9))
-        r0 = max(0, math.ceil(py - ey - 0.5 - 1e-9))
-        r1 = min(H - 1, math.floor(py + ey - 0.5 + 1e-9))
+        r0, r1, c0, c1 = _cell_box(px, px, py, py, A, Bb, cth, sth, H, W)
         for r in range(r0, r1 + 1):
             for c in range(c0, c1 + 1):
                 if _inside(c + 0.5, r + 0.5, px, py, ia, ib, cth, sth):
@@ -578,12 +582,10 @@ def _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, horizon, 
         sth = st[b, k]
         px = x0[b, k] + age[b, k] * vx + ox[b, k]
         py = y0[b, k] + age[b, k] * vy + oy[b, k]
-        ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2)
-        ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2)
-        c0 = max(0, math.ceil(min(px, px + last * vx) - ex - 0.5 - 1e-9))
-        c1 = min(W - 1, math.floor(max(px, px + last * vx) + ex - 0.5 + 1e-9))
-        r0 = max(0, math.ceil(min(py, py + last * vy) - ey - 0.5 - 1e-9))
-        r1 = min(H - 1, math.floor(max(py, py + last * vy) + ey - 0.5 + 1e-9))
+        qx = px + last * vx
+        qy = py + last * vy
+        x_lo, x_hi = min(px, qx), max(px, qx)
+        r0, r1, c0, c1 = _cell_box(x_lo, x_hi, min(py, qy), max(py, qy), A, Bb, cth, sth, H, W)
         for r in range(r0, r1 + 1):
             for c in range(c0, c1 + 1):
                 best = out[b, r, c]
@@ -659,12 +661,7 @@ def _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, shadow, h
             ib = 1.0 / (Bb * Bb)
             px = x0[b, k] + (age[b, k] + last) * vx + ox[b, k]
             py = y0[b, k] + (age[b, k] + last) * vy + oy[b, k]
-            ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2)
-            ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2)
-            c0 = max(0, math.ceil(px - ex - 0.5 - 1e-9))
-            c1 = min(W - 1, math.floor(px + ex - 0.5 + 1e-9))
-            r0 = max(0, math.ceil(py - ey - 0.5 - 1e-9))
-            r1 = min(H - 1, math.floor(py + ey - 0.5 + 1e-9))
+            r0, r1, c0, c1 = _cell_box(px, px, py, py, A, Bb, cth, sth, H, W)
             for r in range(r0, r1 + 1):
                 for c in range(c0, c1 + 1):
                     if ta[b, r, c] == horizon and _inside(c + 0.5, r + 0.5, px, py, ia, ib, cth, sth):
@@ -680,12 +677,10 @@ def _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, shadow, h
             sth = st[b, k]
             px = x0[b, k] + age[b, k] * vx + ox[b, k]
             py = y0[b, k] + age[b, k] * vy + oy[b, k]
-            ex = math.sqrt((A * cth) ** 2 + (Bb * sth) ** 2)
-            ey = math.sqrt((A * sth) ** 2 + (Bb * cth) ** 2)
-            c0 = max(0, math.ceil(min(px, px + last * vx) - ex - 0.5 - 1e-9))
-            c1 = min(W - 1, math.floor(max(px, px + last * vx) + ex - 0.5 + 1e-9))
-            r0 = max(0, math.ceil(min(py, py + last * vy) - ey - 0.5 - 1e-9))
-            r1 = min(H - 1, math.floor(max(py, py + last * vy) + ey - 0.5 + 1e-9))
+            qx = px + last * vx
+            qy = py + last * vy
+            x_lo, x_hi = min(px, qx), max(px, qx)
+            r0, r1, c0, c1 = _cell_box(x_lo, x_hi, min(py, qy), max(py, qy), A, Bb, cth, sth, H, W)
             for r in range(r0, r1 + 1):
                 for c in range(c0, c1 + 1):
                     v = ta[b, r, c]
