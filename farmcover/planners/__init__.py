@@ -22,6 +22,7 @@ _REGISTRY: dict[str, tuple[str, str]] = {
     "longest-path": ("farmcover.planners.longest_path", "LongestPathPlanner"),
     "islands-stc": ("farmcover.planners.islands", "IslandsStcPlanner"),
     "frontier": ("farmcover.planners.frontier", "FrontierPlanner"),
+    "frontier-regions": ("farmcover.planners.frontier", "RegionFrontierPlanner"),
     "guided": ("farmcover.planners.guided", "GuidedPlanner"),
 }
 PLANNER_NAMES: tuple[str, ...] = tuple(_REGISTRY)

@@ -496,6 +496,17 @@ class PathFollower:
         d = bfs_distance(f, np.array([src], dtype=np.int64))
         return bool(d[dst] >= 0)
 
+    def own_cells(self, sim: Any, b: int, i: int, dist: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """Cells drone i sweeps up before any other: those no other drone is nearer to.
+
+        ``dist[j]`` is drone j's shadow-free distance to every cell (unreachable: int32 max)."""
+        others = np.min(np.delete(dist, i, axis=0), axis=0)
+        return np.asarray(dist[i] <= others)
+
+    def sweep_walls(self, sim: Any, b: int, i: int) -> NDArray[np.bool_]:
+        """Cells that count as walls (like covered ones) in drone i's sweep-up tie-break."""
+        return np.asarray(sim.covered[b])
+
     # --- internals
     def next_target(self, sim: Any, b: int, i: int) -> tuple[int, int] | None:
         """First planned cell of drone i still uncovered and not deferred (advances the pointer)."""
@@ -569,21 +580,21 @@ class PathFollower:
                         goal[self.target[b, j, 0], self.target[b, j, 1]] = False
                 prev = (int(self.target[b, i, 0]), int(self.target[b, i, 1]))
                 g = None
+                walls = self.sweep_walls(sim, b, i)
                 if k > 1 and self.voronoi:
-                    # first the cells no other drone is nearer to (spreads the drones, fewer holes)
+                    # first the cells that are this drone's own (spreads the drones, fewer holes)
                     if dist is None:
                         dist = np.stack([bfs_distance(free, pos[j : j + 1]) for j in range(k)])
                         dist = dist.astype(np.int64)
                         dist[dist < 0] = np.iinfo(np.int32).max
-                    others = np.min(np.delete(dist, i, axis=0), axis=0)
-                    mine = goal & (dist[i] <= others)
+                    mine = goal & self.own_cells(sim, b, i, dist)
                     if mine.any():
                         act, g, _ = self.nav.nearest(
-                            free, sim.covered[b], b, p, mine, busy1, tuple(self.heading[b, i]), prev, wall
+                            free, walls, b, p, mine, busy1, tuple(self.heading[b, i]), prev, wall
                         )
                 if g is None:
                     act, g, _ = self.nav.nearest(
-                        free, sim.covered[b], b, p, goal, busy1, tuple(self.heading[b, i]), prev, wall
+                        free, walls, b, p, goal, busy1, tuple(self.heading[b, i]), prev, wall
                     )
                 if g is None:
                     goal = free & ~sim.covered[b]

@@ -22,11 +22,70 @@ from __future__ import annotations
 
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from farmcover.planners.base import UNREACHED, Navigator, PathFollower, _first_cell, _score_pick
+from farmcover.planners.base import UNREACHED, Navigator, PathFollower, _envs, _first_cell, _score_pick
 from farmcover.sim.actions import STAY, action_towards
+
+_DR = np.array([-1, 1, 0, 0], dtype=np.int64)
+_DC = np.array([0, 0, -1, 1], dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def grow_regions(
+    free: NDArray[np.bool_], todo: NDArray[np.bool_], seeds: NDArray[np.int64]
+) -> NDArray[np.int32]:
+    """Split the ``todo`` cells into compact regions of equal size, one per seed (a drone's cell).
+
+    Every region grows breadth-first from its seed through the free cells that no other region holds;
+    the region holding the fewest cells so far takes the next ``todo`` cell on its front (ties: the
+    lower index). Returns the region of each cell (−1: not a ``todo`` cell, or one no seed reaches).
+    Four drones in the corners of a 6×6 field get its four 3×3 quadrants.
+    """
+    H, W = free.shape
+    k = seeds.shape[0]
+    lab = np.full((H, W), -1, dtype=np.int32)
+    seen = np.zeros((k, H, W), dtype=np.bool_)
+    queue = np.empty((k, H * W), dtype=np.int64)
+    head = np.zeros(k, dtype=np.int64)
+    tail = np.zeros(k, dtype=np.int64)
+    count = np.zeros(k, dtype=np.int64)
+    alive = np.ones(k, dtype=np.bool_)
+    for i in range(k):
+        r, c = seeds[i, 0], seeds[i, 1]
+        seen[i, r, c] = True
+        queue[i, 0] = r * W + c
+        tail[i] = 1
+    while True:
+        i = -1
+        for j in range(k):
+            if alive[j] and (i < 0 or count[j] < count[i]):
+                i = j
+        if i < 0:
+            break
+        claimed = False
+        while head[i] < tail[i] and not claimed:
+            u = queue[i, head[i]]
+            head[i] += 1
+            r, c = u // W, u % W
+            is_seed = r == seeds[i, 0] and c == seeds[i, 1]
+            if lab[r, c] >= 0 and lab[r, c] != i and not is_seed:
+                continue  # taken by another region since it was queued
+            if todo[r, c] and lab[r, c] < 0:
+                lab[r, c] = i
+                count[i] += 1
+                claimed = True
+            for d in range(4):
+                nr, nc = r + _DR[d], c + _DC[d]
+                if 0 <= nr < H and 0 <= nc < W and free[nr, nc] and not seen[i, nr, nc] and lab[nr, nc] < 0:
+                    seen[i, nr, nc] = True
+                    queue[i, tail[i]] = nr * W + nc
+                    tail[i] += 1
+        if not claimed:
+            alive[i] = False
+    return lab
 
 
 class _RiskNavigator(Navigator):
@@ -83,7 +142,13 @@ class _RiskNavigator(Navigator):
 
 
 class FrontierPlanner(PathFollower):
-    """``frontier``: nearest unclaimed uncovered cell by shadow-aware arrival time, scored."""
+    """``frontier``: nearest unclaimed uncovered cell by shadow-aware arrival time, scored.
+
+    ``regions=True`` (the ``frontier-regions`` planner): a drone's own cells are a fixed region of
+    :func:`grow_regions` instead of the cells no other drone is nearer to *now*, and cells outside it
+    count as walls in the hole tie-break; the regions are grown again over the uncovered cells, from
+    the drones' cells, whenever one drone's region has no uncovered cell left.
+    """
 
     name = "frontier"
 
@@ -94,9 +159,64 @@ class FrontierPlanner(PathFollower):
         risk_horizon: int = 4,
         slack: int = 0,
         weights: tuple[float, float, float, float] = (2.0, 0.1, 0.3, 0.15),
+        regions: bool = False,
     ) -> None:
         super().__init__(patience=patience, horizon=horizon)
         self.nav = _RiskNavigator(horizon, risk_horizon, slack, weights)
+        self.regions = bool(regions)
+        #: region (drone index) of every cell, per env; −1 off the cells to cover
+        self.region: list[NDArray[np.int32]] = []
 
     def plan(self, sim: Any, b: int) -> list[NDArray[np.int64]]:
         return [np.zeros((0, 2), np.int64) for _ in range(sim.k)]
+
+    def reset(self, sim: Any, env_ids: NDArray[np.int64] | None = None) -> None:
+        super().reset(sim, env_ids)
+        if not self.regions:
+            return
+        if len(self.region) != sim.B:
+            self.region = [np.full((sim.H, sim.W), -1, np.int32) for _ in range(sim.B)]
+            env_ids = None
+        for b in _envs(sim, env_ids):
+            self._grow(sim, b)
+
+    def _grow(self, sim: Any, b: int) -> None:
+        todo = sim.free & ~sim.covered[b]
+        self.region[b] = grow_regions(sim.free, todo, np.asarray(sim.pos[b], np.int64))
+
+    def replan(self, sim: Any, b: int) -> bool:
+        if not self.regions or sim.k == 1:
+            return False
+        todo = sim.free & ~sim.covered[b]
+        if not todo.any():
+            return False
+        lab = self.region[b]
+        left = np.bincount(lab[todo & (lab >= 0)], minlength=sim.k)
+        if left.min() > 0:
+            return False
+        self._grow(sim, b)  # a drone has finished its region: share out what is left
+        return True
+
+    def own_cells(self, sim: Any, b: int, i: int, dist: NDArray[np.int64]) -> NDArray[np.bool_]:
+        if not self.regions:
+            return super().own_cells(sim, b, i, dist)
+        return np.asarray(self.region[b] == i)
+
+    def sweep_walls(self, sim: Any, b: int, i: int) -> NDArray[np.bool_]:
+        cov = sim.covered[b]
+        if not self.regions or sim.k == 1:
+            return np.asarray(cov)
+        mine = self.region[b] == i
+        if not (mine & ~cov).any():
+            return np.asarray(cov)
+        return np.asarray(cov | (sim.free & ~mine))
+
+
+class RegionFrontierPlanner(FrontierPlanner):
+    """``frontier-regions``: the frontier rule inside fixed balanced regions, one per drone."""
+
+    name = "frontier-regions"
+
+    def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault("regions", True)
+        super().__init__(**kwargs)
