@@ -253,6 +253,9 @@ class ObservationSection(StrictModel):
     overview: Annotated[int, Field(ge=2, le=64)] = 11
     #: ``egocentric``: include a guidance channel
     guidance: bool = True
+    #: where guidance comes from: ``guided`` (balanced partition + STC paths, decaying along the path) or
+    #: any other planner name (1.0 on the cell its next action leads to)
+    guidance_planner: str = "guided"
     dtype: Literal["float32", "uint8"] = "float32"
     #: ``egocentric``: ``image`` stacks window and overview channels as ``[C, window, window]`` (needs
     #: ``overview == window``); ``flat`` concatenates both views into one vector
@@ -272,7 +275,18 @@ class ObservationSection(StrictModel):
                 f"layout 'image' needs overview == window (got {self.overview} and {self.window}); "
                 "use layout: flat"
             )
+        if self.guidance_planner != "guided":
+            self._check_planner()
         return self
+
+    def _check_planner(self) -> None:
+        from farmcover.planners import PLANNER_NAMES
+
+        if self.guidance_planner not in PLANNER_NAMES:
+            raise ValueError(
+                f"guidance_planner: unknown planner {self.guidance_planner!r}; "
+                f"choose one of: {', '.join(PLANNER_NAMES)}"
+            )
 
 
 # ----------------------------------------------------------------------------------------- episode
@@ -300,6 +314,28 @@ class CurriculumStage(StrictModel):
     max_timesteps: Annotated[int, Field(ge=1)] | None = None
 
 
+class ImitationSection(StrictModel):
+    """Imitation warm-start before PPO: DAgger rounds labelled by a planner (see docs/training.md)."""
+
+    #: the teacher: any planner name (``farmcover evaluate --planner`` names)
+    planner: str = "frontier"
+    #: keyword arguments of the teacher planner (e.g. ``{weights: [0, 0, 0.3, 0.15]}`` for a frontier
+    #: teacher without hidden state: no bonus for its previous target or heading)
+    planner_options: dict[str, Any] = {}
+    #: agent-steps collected per round (the dataset grows by this each round)
+    steps_per_round: Annotated[int, Field(ge=1)] = 50_000
+    #: DAgger rounds: round 0 flies the teacher, later rounds the policy (labelled by the teacher)
+    rounds: Annotated[int, Field(ge=1, le=100)] = 4
+    #: passes over the whole dataset after each round
+    epochs: Annotated[int, Field(ge=1, le=1000)] = 4
+    batch_size: Annotated[int, Field(ge=1)] = 512
+    learning_rate: Annotated[float, Field(gt=0, le=1)] = 1e-3
+    #: weight of the value loss (the critic learns the discounted returns of the collected episodes)
+    vf_coef: Annotated[float, Field(ge=0)] = 0.5
+    #: share of steps flown by the teacher in rounds after the first (0 = pure DAgger)
+    teacher_share: Annotated[float, Field(ge=0, le=1)] = 0.0
+
+
 class TrainingSection(StrictModel):
     """PPO training settings. ``ppo`` uses stable-baselines3's own argument names."""
 
@@ -320,6 +356,8 @@ class TrainingSection(StrictModel):
     #: None keeps the scenario's
     guidance_shaping: float | None = None
     curriculum: list[CurriculumStage] = []
+    #: imitation warm-start from a planner before PPO (None: PPO from scratch)
+    imitation: ImitationSection | None = None
     checkpoint_every: Annotated[int, Field(ge=1)] = 20_000
     keep_checkpoints: Annotated[int, Field(ge=1)] = 3
     eval_every: Annotated[int, Field(ge=1)] = 20_000
@@ -395,11 +433,20 @@ class Scenario(StrictModel):
 
     def digest(self) -> str:
         """SHA-256 of the canonical JSON of the validated scenario (for model cards and run folders)."""
-        blob = json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+        data = self.model_dump(mode="json")
+        # keys added after policies were shipped: at their defaults a scenario keeps the digest it had
+        for section, key, default in _LATE_KEYS:
+            if data[section].get(key, default) == default:
+                data[section].pop(key, None)
+        blob = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()
 
 
 # ------------------------------------------------------------------------------------------ loading
+
+
+#: (section, key, default) of keys added after the first policies were shipped (see Scenario.digest)
+_LATE_KEYS = (("training", "imitation", None), ("observation", "guidance_planner", "guided"))
 
 
 class _CountingLoader(yaml.SafeLoader):

@@ -59,6 +59,7 @@ def train(
             "agent_steps_per_s": round(result.agent_steps_per_s, 1),
             "resumed_from": result.resumed_from,
             "evaluation": result.evaluation,
+            "imitation": result.imitation,
         }
         typer.echo(json.dumps(summary))
 

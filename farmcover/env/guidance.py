@@ -3,8 +3,9 @@
 The ``study_guided`` preset and the egocentric guidance channel read a per-drone map
 ``float32[B, k, H, W]`` (1.0 at the drone's next path cell, decaying along its planned path, 0 elsewhere)
 from a *guidance provider*. The default provider wraps :class:`farmcover.planners.guided.GuidedPlanner`
-(balanced partition + STC paths, re-planned only on events); :class:`ZeroGuidance` gives all-zero maps
-(guidance switched off, or the planner package unavailable).
+(balanced partition + STC paths, re-planned only on events); with ``observation.guidance_planner`` set to
+another planner, :class:`NextStepGuidance` marks the cell that planner's next action leads to;
+:class:`ZeroGuidance` gives all-zero maps (guidance switched off, or the planner package unavailable).
 """
 
 from __future__ import annotations
@@ -91,6 +92,49 @@ class PlannerGuidance:
             self._t = np.array(sim.t, copy=True)
 
 
+class NextStepGuidance:
+    """Guidance from any planner policy: 1.0 on the cell its action for the drone leads to, 0 elsewhere.
+
+    ``update(sim)`` asks the planner for its actions once per sim step (``act``); the drone's own cell is
+    marked when the planner would stay. With a planner that plays well (``frontier``), a policy reading
+    this channel can learn to follow it (the imitation warm-start, docs/training.md) and PPO to leave it
+    where that pays.
+    """
+
+    def __init__(self, planner: Any) -> None:
+        self.planner = planner
+        self._next: np.ndarray | None = None
+
+    def reset(self, sim: Any, env_ids: np.ndarray | None = None) -> None:
+        if env_ids is None:
+            self.planner.reset(sim)
+        else:
+            self.planner.reset(sim, env_ids=env_ids)
+        self.update(sim)
+
+    def update(self, sim: Any) -> None:
+        from farmcover.sim.actions import DELTAS
+
+        acts = np.asarray(self.planner.act(sim), dtype=np.int64)
+        nxt = np.asarray(sim.pos, dtype=np.int64) + np.asarray(DELTAS, dtype=np.int64)[acts]
+        nxt[..., 0] = np.clip(nxt[..., 0], 0, sim.H - 1)
+        nxt[..., 1] = np.clip(nxt[..., 1], 0, sim.W - 1)
+        self._next = nxt
+
+    def next_cells(self, sim: Any) -> np.ndarray:
+        if self._next is None or self._next.shape[:2] != (sim.B, sim.k):
+            self.reset(sim)
+        assert self._next is not None
+        return self._next
+
+    def guidance_map(self, sim: Any) -> np.ndarray:
+        nxt = self.next_cells(sim)
+        g = np.zeros((sim.B, sim.k, sim.H, sim.W), dtype=np.float32)
+        b, i = np.meshgrid(np.arange(sim.B), np.arange(sim.k), indexing="ij")
+        g[b, i, nxt[..., 0], nxt[..., 1]] = 1.0
+        return g
+
+
 def guided_planner_available() -> bool:
     """True when :mod:`farmcover.planners.guided` can be imported."""
     try:
@@ -110,6 +154,10 @@ def default_guidance(scenario: Scenario) -> GuidanceProvider:
     wants = obs.preset == "study_guided" or (obs.preset == "egocentric" and obs.guidance)
     if not wants or not scenario.training.guidance or not guided_planner_available():
         return ZeroGuidance()
+    if obs.guidance_planner != "guided":
+        from farmcover.planners import get_planner
+
+        return PlannerGuidance(NextStepGuidance(get_planner(obs.guidance_planner)))
     from farmcover.planners.guided import GuidedPlanner
 
     return PlannerGuidance(GuidedPlanner())

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 import torch
 import yaml
+from stable_baselines3 import PPO
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
@@ -72,6 +73,8 @@ class TrainResult:
     agent_steps_per_s: float
     resumed_from: int | None
     evaluation: dict[str, Any] = field(default_factory=dict)
+    #: the imitation warm-start of this start of the run (None when there was none)
+    imitation: dict[str, Any] | None = None
 
 
 # ----------------------------------------------------------------------------------------- run folder
@@ -169,6 +172,7 @@ def train(
     vec_kind: VecKind = vec if vec is not None else tr.vec
     total = int(timesteps if timesteps is not None else (tr.quick_timesteps if quick else tr.timesteps))
     ppo_kwargs(scenario)  # validate before touching the folder
+    _check_imitation(scenario)
     run_dir = Path(out)
     ckpt_dir = run_dir / "checkpoints"
     run_json = run_dir / "run.json"
@@ -251,12 +255,18 @@ def train(
     ]
     write_atomic(run_json, json.dumps(info, indent=2))
 
+    imitation_done = tr.imitation is None or (
+        resumed_from is not None and bool(state.get("imitation_done", resumed_from > 0))
+    )
+    imitation: dict[str, Any] | None = None
+
     def record_state(steps: int) -> None:
         write_atomic(
             state_json,
             json.dumps(
                 {
                     "timesteps": steps,
+                    "imitation_done": imitation_done,
                     "stage": stage_idx,
                     "stage_name": stages[stage_idx].name,
                     "stage_started_at": stage_start,
@@ -272,6 +282,13 @@ def train(
     cb = _callback(scenario, stages[stage_idx], ckpt_dir, metrics, wall_offset, record_state, bar, say)
     old_handlers = _install_signal_handlers(lambda: cb)
     try:
+        if not imitation_done:
+            imitation = _imitate(scenario, model, seed, cb, ckpt_dir, record_state, say)
+            imitation_done = True
+            steps = int(model.num_timesteps)
+            save_checkpoint(model, ckpt_dir, steps, tr.keep_checkpoints)
+            record_state(steps)
+            write_atomic(run_dir / "imitation.json", json.dumps(imitation, indent=2))
         while int(model.num_timesteps) < total:
             stage = stages[stage_idx]
             budget = total - int(model.num_timesteps)
@@ -343,7 +360,52 @@ def train(
         f"{ev.completion_rate:.2f}, coverage {ev.coverage_mean:.3f}, steps/lower bound {ratio_text} "
         f"→ {model_path}"
     )
-    return TrainResult(run_dir, model_path, steps, wall, rate, resumed_from, evaluation)
+    return TrainResult(run_dir, model_path, steps, wall, rate, resumed_from, evaluation, imitation)
+
+
+def _check_imitation(scenario: Scenario) -> None:
+    from farmcover.planners import PLANNER_NAMES
+
+    im = scenario.training.imitation
+    if im is not None and im.planner not in PLANNER_NAMES:
+        where = str(scenario.source) if scenario.source is not None else scenario.display_name
+        raise ScenarioError(
+            f"{where}: training.imitation.planner: unknown planner {im.planner!r}; "
+            f"choose one of: {', '.join(PLANNER_NAMES)}"
+        )
+
+
+def _imitate(
+    scenario: Scenario,
+    model: PPO,
+    seed: int,
+    cb: RunCallback,
+    ckpt_dir: Path,
+    record_state: Any,
+    say: Any,
+) -> dict[str, Any]:
+    """The imitation warm-start; its seconds count in the run's wall time. A stop request checkpoints."""
+    from farmcover.train.imitation import ImitationInterrupted, pretrain
+
+    try:
+        report = pretrain(scenario, model, seed, say=say, should_stop=lambda: cb.stop_requested)
+    except ImitationInterrupted:
+        steps = int(model.num_timesteps)
+        path = save_checkpoint(model, ckpt_dir, steps, scenario.training.keep_checkpoints)
+        record_state(steps)
+        signum = getattr(cb, "signum", signal.SIGINT)
+        raise TrainingInterrupted(
+            f"interrupted by {signal.Signals(signum).name} during the imitation warm-start; "
+            f"checkpoint {path} (--resume repeats the warm-start from it)",
+            path,
+            signum,
+        ) from None
+    cb.wall_offset_s += report.seconds
+    say(
+        f"imitation warm-start from {report.teacher}: {report.samples:,} samples in {report.seconds:.0f} s, "
+        f"accuracy {report.final_accuracy:.1%}"
+    )
+    return report.as_dict()
 
 
 def _make_env(scenario: Scenario, stage: Stage, seed: int, vec: VecKind) -> VecEnv:
