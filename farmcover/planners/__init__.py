@@ -23,6 +23,7 @@ _REGISTRY: dict[str, tuple[str, str]] = {
     "islands-stc": ("farmcover.planners.islands", "IslandsStcPlanner"),
     "frontier": ("farmcover.planners.frontier", "FrontierPlanner"),
     "frontier-regions": ("farmcover.planners.frontier", "RegionFrontierPlanner"),
+    "frontier-rollout": ("farmcover.planners.lookahead", "LookaheadPlanner"),
     "guided": ("farmcover.planners.guided", "GuidedPlanner"),
 }
 PLANNER_NAMES: tuple[str, ...] = tuple(_REGISTRY)
