@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from farmcover.planners.gridpaths import bfs_distance
-from farmcover.sim.actions import STAY, action_towards
+from farmcover.sim.actions import STAY, step_action
 
 _DR = np.array([-1, 1, 0, 0], dtype=np.int64)
 _DC = np.array([0, 0, -1, 1], dtype=np.int64)
@@ -300,7 +300,7 @@ class Navigator:
         if gt < 0:
             return STAY, -1
         nr, nc, a = _first_cell(arr, int(pos[0]), int(pos[1]), int(target[0]), int(target[1]))
-        act = int(action_towards(np.array(pos), np.array([nr, nc]))) if a == 1 else STAY
+        act = step_action(pos, (nr, nc)) if a == 1 else STAY
         return act, int(gt)
 
     def free_distance(self, free: NDArray[np.bool_], pos: tuple[int, int], target: tuple[int, int]) -> int:
@@ -342,7 +342,7 @@ class Navigator:
             int(heading[0]), int(heading[1]), int(prev[0]), int(prev[1]), 0, _NEAREST_WEIGHTS,
         )  # fmt: skip
         nr, nc, a = _first_cell(arr, int(pos[0]), int(pos[1]), gr, gc)
-        act = int(action_towards(np.array(pos), np.array([nr, nc]))) if a == 1 else STAY
+        act = step_action(pos, (nr, nc)) if a == 1 else STAY
         return act, (gr, gc), int(gt)
 
 

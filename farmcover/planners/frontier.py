@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from farmcover.planners.base import UNREACHED, Navigator, PathFollower, _envs, _first_cell, _score_pick
-from farmcover.sim.actions import STAY, action_towards
+from farmcover.sim.actions import STAY, step_action
 
 _DR = np.array([-1, 1, 0, 0], dtype=np.int64)
 _DC = np.array([0, 0, -1, 1], dtype=np.int64)
@@ -137,7 +137,7 @@ class _RiskNavigator(Navigator):
             int(heading[0]), int(heading[1]), int(prev[0]), int(prev[1]), self.slack, self.weights,
         )  # fmt: skip
         nr, nc, a = _first_cell(arr, int(pos[0]), int(pos[1]), gr, gc)
-        act = int(action_towards(np.array(pos), np.array([nr, nc]))) if a == 1 else STAY
+        act = step_action(pos, (nr, nc)) if a == 1 else STAY
         return act, (gr, gc), int(arr[gr, gc])
 
 

@@ -20,3 +20,12 @@ def action_towards(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     out[(d[..., 0] == 0) & (d[..., 1] == -1)] = LEFT
     out[(d[..., 0] == 0) & (d[..., 1] == 1)] = RIGHT
     return out
+
+
+#: action of each one-cell (drow, dcol) step, for :func:`step_action`
+_STEP_ACTION = {(-1, 0): UP, (1, 0): DOWN, (0, -1): LEFT, (0, 1): RIGHT}
+
+
+def step_action(src: tuple[int, int], dst: tuple[int, int]) -> int:
+    """:func:`action_towards` for one pair of cells given as ints (no array overhead in planner loops)."""
+    return _STEP_ACTION.get((int(dst[0]) - int(src[0]), int(dst[1]) - int(src[1])), STAY)

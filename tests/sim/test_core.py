@@ -293,3 +293,12 @@ def test_static_shadow_and_unreachable_cells_are_not_coverable() -> None:
         out = sim.step(np.array([[a]]))
         assert bool(out.terminated[0]) == (i == 3)
     assert sim.coverage[0] == 1.0
+
+
+def test_step_action_matches_action_towards() -> None:
+    from farmcover.sim.actions import DOWN, LEFT, RIGHT, STAY, UP, action_towards, step_action
+
+    src = (3, 4)
+    cases = {(2, 4): UP, (4, 4): DOWN, (3, 3): LEFT, (3, 5): RIGHT, (3, 4): STAY, (5, 4): STAY, (2, 5): STAY}
+    for dst, want in cases.items():
+        assert step_action(src, dst) == want == int(action_towards(np.array(src), np.array(dst)))
