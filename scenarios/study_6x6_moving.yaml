@@ -1,7 +1,8 @@
-# The source study's 6×6 grid, one drone, moving obstacles.
+# The source study's 6×6 grid, one drone, moving obstacles: farmcover's best learned policy for the task
+# (policies/study_6x6_moving).
 # The study does not state its obstacle count; its static case (min 32 steps on 36 cells) implies K = 3.
 name: study_6x6_moving
-description: Source-study replication, 6×6 grid, one UAV, moving obstacles (K = 3 single-cell obstacles).
+description: Source-study task, 6×6 grid, one UAV, moving obstacles (K = 3), guided by the frontier planner.
 field:
   grid: {rows: 6, cols: 6}
 cell:
@@ -15,19 +16,22 @@ clouds:
   move_every: 2
 rewards: {new_cell: 10, collision: -1, revisit: -0.1}
 observation:
-  preset: study
+  # the study's vector observation with the guidance weights on the map (`study_guided`), the guidance
+  # being the frontier planner's next step; the study's plain `study` setting is study_6x6_moving_plain.yaml
+  preset: study_guided
+  guidance_planner: frontier
 episode:
   max_steps: 400
 training:
-  # tuned for this task (PPO defaults elsewhere: n_envs 16, n_steps 256, n_epochs 4): more parallel
-  # episodes per update and more epochs per batch learn the 6×6 task in fewer agent-steps
-  timesteps: 2500000
-  quick_timesteps: 100000
+  # imitation warm-start from the frontier planner (about 1 minute), then PPO fine-tuning
+  timesteps: 300000
+  quick_timesteps: 40960
   n_envs: 32
   seed: 0
   net_arch: [64, 64]
   activation: tanh
-  ppo: {n_steps: 128, batch_size: 512, n_epochs: 10, learning_rate: 0.0003, ent_coef: 0.005, gae_lambda: 0.95, gamma: 0.97}
+  imitation: {planner: frontier, steps_per_round: 30000, rounds: 4, epochs: 8}
+  ppo: {n_steps: 128, batch_size: 512, n_epochs: 4, learning_rate: 0.0001, ent_coef: 0.001, clip_range: 0.1, gae_lambda: 0.95, gamma: 0.97}
   eval_every: 100000
   eval_episodes: 50
   checkpoint_every: 100000

@@ -32,8 +32,9 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from farmcover.planners.base import UNREACHED, _arrivals, _first_cell
+from farmcover.planners.base import UNREACHED, _envs, _first_cell, _heap_pop, _heap_push
 from farmcover.planners.frontier import FrontierPlanner
+from farmcover.sim.actions import STAY
 
 _DR = np.array([-1, 1, 0, 0], dtype=np.int64)
 _DC = np.array([0, 0, -1, 1], dtype=np.int64)
@@ -69,89 +70,60 @@ def _shaded(shade: NDArray[np.bool_], s: int, r: int, c: int) -> bool:
 
 
 @numba.njit(cache=True)
-def _playout(
+def _arrivals_within(
     free: NDArray[np.bool_],
     shade: NDArray[np.bool_],
-    cov0: NDArray[np.bool_],
-    pos0: NDArray[np.int64],
-    tgt0: NDArray[np.int64],
-    max_steps: int,
-) -> tuple[int, int]:
-    """(makespan, sum of cover steps) of the greedy play-out from this state; makespan ``max_steps``
-    (and cells left counted at ``max_steps``) when it does not finish."""
+    sr: int,
+    sc: int,
+    busy1: NDArray[np.bool_],
+    goal: NDArray[np.bool_],
+    max_time: int,
+    slack: int,
+) -> tuple[NDArray[np.int32], int]:
+    """Earliest arrivals as :func:`farmcover.planners.base._arrivals` (no cell busy beyond step 1), final
+    for every cell reached by the first goal's time + ``slack``; returns (arrivals, first goal's time)."""
     H, W = free.shape
-    k = pos0.shape[0]
-    cov = cov0.copy()
-    pos = pos0.copy()
-    tgt = tgt0.copy()
-    left = 0
-    for r in range(H):
-        for c in range(W):
-            if free[r, c] and not cov[r, c]:
-                left += 1
-    total = 0
-    no_busy = np.zeros((H, W), dtype=np.bool_)
-    busy1 = np.zeros((H, W), dtype=np.bool_)
-    goal = np.zeros((H, W), dtype=np.bool_)
-    mt = 4 * (H + W) + H * W
-    for s in range(max_steps):
-        if left == 0:
-            return s, total
-        sh = _shade_from(shade, s)
-        for i in range(k):
-            if tgt[i, 0] >= 0 and cov[tgt[i, 0], tgt[i, 1]]:
-                tgt[i, 0] = -1
-            busy1[:, :] = False
-            for j in range(k):
-                if j != i:
-                    busy1[pos[j, 0], pos[j, 1]] = True
-            goal[:, :] = False
-            fixed = tgt[i, 0] >= 0
-            if fixed:
-                goal[tgt[i, 0], tgt[i, 1]] = True
-            else:
-                any_goal = False
-                for r in range(H):
-                    for c in range(W):
-                        if free[r, c] and not cov[r, c]:
-                            goal[r, c] = True
-                            any_goal = True
-                for j in range(k):
-                    if j != i and tgt[j, 0] >= 0:
-                        goal[tgt[j, 0], tgt[j, 1]] = False
-                if not any_goal:
-                    continue
-            arr, gt = _arrivals(free, sh, pos[i, 0], pos[i, 1], busy1, no_busy, goal, mt)
-            if gt < 0 and not fixed:
-                # every unclaimed cell out of reach: any uncovered cell will do
-                for r in range(H):
-                    for c in range(W):
-                        goal[r, c] = free[r, c] and not cov[r, c]
-                arr, gt = _arrivals(free, sh, pos[i, 0], pos[i, 1], busy1, no_busy, goal, mt)
-            if gt < 0:
-                tgt[i, 0] = -1
+    T = shade.shape[0]
+    arr = np.full((H, W), UNREACHED, dtype=np.int32)
+    done = np.zeros((H, W), dtype=np.bool_)
+    hk = np.empty(4 * H * W + 4, dtype=np.int64)
+    hv = np.empty(4 * H * W + 4, dtype=np.int64)
+    n = _heap_push(hk, hv, 0, 0, sr * W + sc)
+    arr[sr, sc] = 0
+    goal_time = -1
+    while n > 0:
+        a, u, n = _heap_pop(hk, hv, n)
+        r, c = u // W, u % W
+        if done[r, c]:
+            continue
+        if goal_time >= 0 and a > goal_time + slack:
+            break
+        done[r, c] = True
+        if goal[r, c] and goal_time < 0:
+            goal_time = a
+        if a >= max_time:
+            continue
+        for d in range(4):
+            nr, nc = r + _DR[d], c + _DC[d]
+            if not (0 <= nr < H and 0 <= nc < W) or not free[nr, nc] or done[nr, nc]:
                 continue
-            if not fixed:
-                best_w = -1
-                for r in range(H):
-                    for c in range(W):
-                        if goal[r, c] and arr[r, c] == gt:
-                            w = _walls(free, cov, r, c)
-                            if w > best_w:
-                                best_w = w
-                                tgt[i, 0] = r
-                                tgt[i, 1] = c
-            nr, nc, a = _first_cell(arr, pos[i, 0], pos[i, 1], tgt[i, 0], tgt[i, 1])
-            if a == 1:
-                pos[i, 0] = nr
-                pos[i, 1] = nc
-        for i in range(k):
-            r, c = pos[i, 0], pos[i, 1]
-            if not cov[r, c] and free[r, c] and not _shaded(shade, s, r, c):
-                cov[r, c] = True
-                left -= 1
-                total += s + 1
-    return max_steps, total + left * max_steps
+            tau = a + 1
+            while tau <= max_time:
+                q = tau - 1 if tau - 1 < T else T - 1
+                if T > 0 and shade[q, nr, nc]:
+                    if tau - 1 >= T:
+                        tau = max_time + 1
+                        break
+                    tau += 1
+                    continue
+                if tau == 1 and busy1[nr, nc]:
+                    tau += 1
+                    continue
+                break
+            if tau <= max_time and tau < arr[nr, nc]:
+                arr[nr, nc] = tau
+                n = _heap_push(hk, hv, n, tau, nr * W + nc)
+    return arr, goal_time
 
 
 @numba.njit(cache=True)
@@ -213,74 +185,228 @@ def _candidates(
 
 
 @numba.njit(cache=True)
-def choose_targets(
+def _action(r0: int, c0: int, r1: int, c1: int) -> int:
+    if r1 < r0:
+        return 0  # UP
+    if r1 > r0:
+        return 1  # DOWN
+    if c1 < c0:
+        return 2  # LEFT
+    if c1 > c0:
+        return 3  # RIGHT
+    return 4  # STAY
+
+
+@numba.njit(cache=True)
+def _playout(
+    free: NDArray[np.bool_],
+    shade: NDArray[np.bool_],
+    cov0: NDArray[np.bool_],
+    pos0: NDArray[np.int64],
+    plan: NDArray[np.int64],
+    plan_len: NDArray[np.int64],
+    slack: int,
+    noise: float,
+    max_steps: int,
+    rec: NDArray[np.int64],
+    rec_len: NDArray[np.int64],
+    first: NDArray[np.int64],
+) -> tuple[int, int]:
+    """Play the drones to the end: each works through its ``plan`` row (cell ids ``r * W + c``; covered
+    ones skipped, unreachable ones dropped), then takes the greedy rule's cells.
+
+    The greedy rule: the uncovered cell reached first, among those no other drone is heading for (all
+    uncovered cells if none of those is reachable); among the cells reached within ``slack`` steps of
+    the first, the lowest arrival − 0.3 × walls (+ ``noise`` × uniform(0, 1)); ties to row-major order.
+    Writes the targets each drone took, in order, to ``rec`` / ``rec_len`` (played again they give the
+    same play-out) and each drone's first action to ``first``. Returns (makespan, sum of the cells'
+    cover steps); the makespan is ``max_steps`` (cells left counted at ``max_steps``) if not finished.
+    """
+    H, W = free.shape
+    k = pos0.shape[0]
+    cov = cov0.copy()
+    pos = pos0.copy()
+    tgt = np.full(k, -1, dtype=np.int64)
+    ptr = np.zeros(k, dtype=np.int64)
+    rec_len[:] = 0
+    first[:] = 4
+    left = 0
+    for r in range(H):
+        for c in range(W):
+            if free[r, c] and not cov[r, c]:
+                left += 1
+    total = 0
+    busy1 = np.zeros((H, W), dtype=np.bool_)
+    goal = np.zeros((H, W), dtype=np.bool_)
+    mt = 4 * (H + W) + H * W
+    for s in range(max_steps):
+        if left == 0:
+            return s, total
+        sh = _shade_from(shade, s)
+        for i in range(k):
+            if tgt[i] >= 0 and cov[tgt[i] // W, tgt[i] % W]:
+                tgt[i] = -1
+            busy1[:, :] = False
+            for j in range(k):
+                if j != i:
+                    busy1[pos[j, 0], pos[j, 1]] = True
+            goal[:, :] = False
+            greedy = False
+            if tgt[i] < 0:
+                while ptr[i] < plan_len[i] and cov[plan[i, ptr[i]] // W, plan[i, ptr[i]] % W]:
+                    ptr[i] += 1
+                if ptr[i] < plan_len[i]:
+                    tgt[i] = plan[i, ptr[i]]
+                    ptr[i] += 1
+                else:
+                    greedy = True
+            if greedy:
+                for r in range(H):
+                    for c in range(W):
+                        goal[r, c] = free[r, c] and not cov[r, c]
+                for j in range(k):
+                    if j != i and tgt[j] >= 0:
+                        goal[tgt[j] // W, tgt[j] % W] = False
+                arr, gt = _arrivals_within(free, sh, pos[i, 0], pos[i, 1], busy1, goal, mt, slack)
+                if gt < 0:
+                    for r in range(H):
+                        for c in range(W):
+                            goal[r, c] = free[r, c] and not cov[r, c]
+                    arr, gt = _arrivals_within(free, sh, pos[i, 0], pos[i, 1], busy1, goal, mt, slack)
+                if gt < 0:
+                    continue
+                best = 1e18
+                for r in range(H):
+                    for c in range(W):
+                        if not goal[r, c] or arr[r, c] > gt + slack:
+                            continue
+                        sc = float(arr[r, c] - gt) - 0.3 * _walls(free, cov, r, c)
+                        if noise > 0.0:
+                            sc += noise * np.random.random()  # noqa: NPY002
+                        if sc < best - 1e-9:
+                            best = sc
+                            tgt[i] = r * W + c
+            elif tgt[i] >= 0:
+                goal[tgt[i] // W, tgt[i] % W] = True
+                arr, gt = _arrivals_within(free, sh, pos[i, 0], pos[i, 1], busy1, goal, mt, 0)
+                if gt < 0:
+                    tgt[i] = -1  # out of reach for good: the next planned cell at the next step
+                    continue
+            else:
+                continue
+            new = rec_len[i] == 0 or rec[i, rec_len[i] - 1] != tgt[i]
+            if new and rec_len[i] < rec.shape[1]:
+                rec[i, rec_len[i]] = tgt[i]
+                rec_len[i] += 1
+            nr, nc, a = _first_cell(arr, pos[i, 0], pos[i, 1], tgt[i] // W, tgt[i] % W)
+            if a == 1:
+                if s == 0:
+                    first[i] = _action(pos[i, 0], pos[i, 1], nr, nc)
+                pos[i, 0] = nr
+                pos[i, 1] = nc
+        for i in range(k):
+            r, c = pos[i, 0], pos[i, 1]
+            if not cov[r, c] and free[r, c] and not _shaded(shade, s, r, c):
+                cov[r, c] = True
+                left -= 1
+                total += s + 1
+    return max_steps, total + left * max_steps
+
+
+@numba.njit(cache=True)
+def plan_step(
     free: NDArray[np.bool_],
     shade: NDArray[np.bool_],
     cov: NDArray[np.bool_],
     pos: NDArray[np.int64],
-    prev: NDArray[np.int64],
+    plan: NDArray[np.int64],
+    plan_len: NDArray[np.int64],
     n_near: int,
     n_parts: int,
+    n_random: int,
+    seed: int,
     max_steps: int,
-) -> NDArray[np.int64]:
-    """Targets ``int64[k, 2]`` (−1: nothing left) for drones at ``pos``; ``prev`` their last targets."""
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], int]:
+    """One step of the fortified rollout: (first actions ``int64[k]``, new plan, its lengths, makespan).
+
+    The kept ``plan`` is played out again from the current state; then, for each drone, every candidate
+    target (``n_near`` nearest, the nearest cell of ``n_parts`` other pieces) replaces its plan (go there,
+    then greedy) while the other drones keep theirs; then ``n_random`` noisy greedy play-outs of all
+    drones (seeded with ``seed``). The play-out with the earliest end (then lowest sum of cover steps)
+    becomes the plan; its first actions are returned.
+    """
     H, W = free.shape
     k = pos.shape[0]
-    tgt = prev.copy()
-    for i in range(k):
-        if tgt[i, 0] >= 0 and cov[tgt[i, 0], tgt[i, 1]]:
-            tgt[i, 0] = -1
-            tgt[i, 1] = -1
-    none = np.zeros((H, W), dtype=np.bool_)
+    R = plan.shape[1]
+    np.random.seed(seed)  # noqa: NPY002 (numba's own generator inside njit, seeded per call)
+    best_plan = np.zeros((k, R), dtype=np.int64)
+    best_len = np.zeros(k, dtype=np.int64)
+    best_first = np.full(k, 4, dtype=np.int64)
+    rec = np.zeros((k, R), dtype=np.int64)
+    rec_len = np.zeros(k, dtype=np.int64)
+    first = np.zeros(k, dtype=np.int64)
+    span, total = _playout(free, shade, cov, pos, plan, plan_len, 0, 0.0, max_steps, rec, rec_len, first)
+    best_key = (np.int64(span), np.int64(total))
+    best_plan[:, :] = rec
+    best_len[:] = rec_len
+    best_first[:] = first
+    trial = np.zeros((k, R), dtype=np.int64)
+    trial_len = np.zeros(k, dtype=np.int64)
     busy1 = np.zeros((H, W), dtype=np.bool_)
+    none = np.zeros((H, W), dtype=np.bool_)
     for i in range(k):
         busy1[:, :] = False
         for j in range(k):
             if j != i:
                 busy1[pos[j, 0], pos[j, 1]] = True
-        arr, _ = _arrivals(free, shade, pos[i, 0], pos[i, 1], busy1, none, none, 4 * (H + W) + H * W)
+        arr, _ = _arrivals_within(free, shade, pos[i, 0], pos[i, 1], busy1, none, 4 * (H + W) + H * W, 0)
         cand = _candidates(free, cov, arr, n_near, n_parts)
-        best = (np.int64(1) << 62, np.int64(0), np.int64(0))
-        best_r, best_c = tgt[i, 0], tgt[i, 1]
-        n = cand.shape[0]
-        for q in range(-1, n):
-            if q < 0:
-                if tgt[i, 0] < 0:
-                    continue
-                r, c = tgt[i, 0], tgt[i, 1]
-            else:
-                r, c = cand[q, 0], cand[q, 1]
-                if r == tgt[i, 0] and c == tgt[i, 1]:
-                    continue
-            taken = False
+        base_plan = best_plan.copy()
+        base_len = best_len.copy()
+        for q in range(cand.shape[0]):
+            # drone i: the candidate, then the greedy rule; the others finish their current target first
+            trial[:, :] = base_plan
             for j in range(k):
-                if j != i and tgt[j, 0] == r and tgt[j, 1] == c:
-                    taken = True
-            if taken:
-                continue
-            t2 = tgt.copy()
-            t2[i, 0] = r
-            t2[i, 1] = c
-            span, total = _playout(free, shade, cov, pos, t2, max_steps)
-            key = (np.int64(span), np.int64(total), np.int64(arr[r, c]))
-            if key < best:
-                best = key
-                best_r, best_c = r, c
-        tgt[i, 0] = best_r
-        tgt[i, 1] = best_c
-    return tgt
+                trial_len[j] = min(base_len[j], 1)
+            trial[i, 0] = cand[q, 0] * W + cand[q, 1]
+            trial_len[i] = 1
+            span, total = _playout(
+                free, shade, cov, pos, trial, trial_len, 0, 0.0, max_steps, rec, rec_len, first
+            )
+            key = (np.int64(span), np.int64(total))
+            if key < best_key:
+                best_key = key
+                best_plan[:, :] = rec
+                best_len[:] = rec_len
+                best_first[:] = first
+    trial_len[:] = 0
+    for _ in range(n_random):
+        noise = 0.5 + 0.5 * np.random.random()  # noqa: NPY002
+        span, total = _playout(
+            free, shade, cov, pos, trial, trial_len, 2, noise, max_steps, rec, rec_len, first
+        )
+        key = (np.int64(span), np.int64(total))
+        if key < best_key:
+            best_key = key
+            best_plan[:, :] = rec
+            best_len[:] = rec_len
+            best_first[:] = first
+    return best_first, best_plan, best_len, int(best_key[0])
 
 
 class LookaheadPlanner(FrontierPlanner):
-    """``frontier-rollout``: the target whose greedy play-out to the end of the episode finishes first.
+    """``frontier-rollout``: keep the plan whose play-out to the end of the episode finishes first.
 
     Args:
         n_near: nearest uncovered cells tried per drone and step.
         n_parts: nearest cells of this many other uncovered pieces tried as well.
+        n_random: noisy greedy play-outs per step.
+        n_random_start: noisy greedy play-outs at the first step of an episode.
         horizon: forecast steps read (at most ``clouds.forecast_horizon``).
-        inexact_horizon: forecast steps read for probabilistic forecasts (shadow where p > ½).
-        rollout_steps: a play-out stops after this many steps (its makespan counts as this).
-        **kwargs: passed to :class:`FrontierPlanner` (its rule moves a drone with no target).
+        inexact_horizon: forecast steps read for probabilistic forecasts (shadow where p > ½, none after).
+        rollout_steps: a play-out stops after this many steps; an env whose best play-out does not
+            finish moves by the ``frontier`` rule for that step.
+        **kwargs: passed to :class:`FrontierPlanner` (the fallback).
     """
 
     name = "frontier-rollout"
@@ -289,36 +415,74 @@ class LookaheadPlanner(FrontierPlanner):
         self,
         n_near: int = 4,
         n_parts: int = 3,
+        n_random: int = 8,
+        n_random_start: int = 64,
         horizon: int = 64,
         inexact_horizon: int = 4,
         rollout_steps: int = 200,
         **kwargs: Any,
     ) -> None:
-        kwargs.setdefault("patience", 1000)  # the play-outs already priced in the waits
         super().__init__(horizon=horizon, **kwargs)
         self.n_near = int(n_near)
         self.n_parts = int(n_parts)
+        self.n_random = int(n_random)
+        self.n_random_start = int(n_random_start)
+        self.horizon = int(horizon)
         self.inexact_horizon = int(inexact_horizon)
         self.rollout_steps = int(rollout_steps)
-        self.nav.inexact_horizon = self.inexact_horizon
+        self.plans: list[tuple[NDArray[np.int64], NDArray[np.int64]]] = []
+        #: the makespan the kept plan promises, per env (steps from the current step)
+        self.promised: NDArray[np.int64] = np.zeros(0, np.int64)
 
-    def replan(self, sim: Any, b: int) -> bool:
-        super().replan(sim, b)
-        shade = np.ascontiguousarray(self.nav.shade(b))
-        cov = np.ascontiguousarray(sim.covered[b])
-        pos = np.ascontiguousarray(sim.pos[b], dtype=np.int64)
-        prev = np.full((sim.k, 2), -1, dtype=np.int64)
-        for i in range(sim.k):
-            path = self.paths[b][i]
-            if len(path) and not cov[path[-1, 0], path[-1, 1]]:
-                prev[i] = path[-1]
-        tgt = choose_targets(sim.free, shade, cov, pos, prev, self.n_near, self.n_parts, self.rollout_steps)
-        for i in range(sim.k):
-            if tgt[i, 0] < 0:
-                self.paths[b][i] = np.zeros((0, 2), np.int64)
-            elif not (prev[i] == tgt[i]).all():
-                self.paths[b][i] = tgt[i : i + 1].copy()
-            self.ptr[b][i] = 0
-            self.deferred[b][i].clear()
-        self._paths_changed(b)
-        return True
+    def reset(self, sim: Any, env_ids: NDArray[np.int64] | None = None) -> None:
+        super().reset(sim, env_ids)
+        R = 2 * sim.H * sim.W + 8
+        if len(self.plans) != sim.B:
+            self.plans = [(np.zeros((sim.k, R), np.int64), np.zeros(sim.k, np.int64)) for _ in range(sim.B)]
+            self.promised = np.full(sim.B, -1, np.int64)
+            env_ids = None
+        for b in _envs(sim, env_ids):
+            self.plans[b] = (np.zeros((sim.k, R), np.int64), np.zeros(sim.k, np.int64))
+            self.promised[b] = -1
+
+    def forecast(self, sim: Any) -> NDArray[np.bool_]:
+        """``bool[B, T, H, W]`` shadow at t+1..t+T as the play-outs see it (the last step repeats)."""
+        cfg = sim.clouds_cfg
+        if cfg.model == "none":
+            return np.zeros((sim.B, 0, sim.H, sim.W), dtype=bool)
+        if getattr(sim.clouds, "exact", True):
+            steps = max(1, min(self.horizon, int(cfg.forecast_horizon)))
+            return np.ascontiguousarray(sim.shadow_forecast(steps) > 0.5)
+        # a random walk: only its first steps are worth reading, and then no shadow is assumed
+        steps = max(1, min(self.inexact_horizon, int(cfg.forecast_horizon)))
+        out = np.zeros((sim.B, steps + 1, sim.H, sim.W), dtype=bool)
+        out[:, :steps] = sim.shadow_forecast(steps) > 0.5
+        return out
+
+    def act(self, sim: Any) -> NDArray[np.int64]:
+        if len(self.plans) != sim.B or self.target.shape != (sim.B, sim.k, 2):
+            self.reset(sim)
+        self.nav.prepare(sim)
+        shade = self.forecast(sim)
+        out = np.full((sim.B, sim.k), STAY, dtype=np.int64)
+        for b in range(sim.B):
+            if sim.done[b]:
+                continue
+            plan, plan_len = self.plans[b]
+            pos = np.ascontiguousarray(sim.pos[b], dtype=np.int64)
+            n_random = self.n_random_start if int(plan_len.sum()) == 0 else self.n_random
+            # the same state draws the same noise, whatever the batch
+            seed = (
+                int(sim.t[b]) * 1_000_003 + int(sim.n_covered[b]) * 7919 + int((pos * [31, 17]).sum())
+            ) % (2**31)
+            acts, plan, plan_len, span = plan_step(
+                sim.free, shade[b], np.ascontiguousarray(sim.covered[b]), pos, plan, plan_len,
+                self.n_near, self.n_parts, n_random, seed, self.rollout_steps,
+            )  # fmt: skip
+            self.plans[b] = (plan, plan_len)
+            self.promised[b] = span
+            if span >= self.rollout_steps:
+                out[b] = self._act_env(sim, b)  # no play-out finishes: the frontier rule
+            else:
+                out[b] = acts
+        return out
