@@ -52,6 +52,11 @@ STUDY_TASKS: dict[str, str] = {
     "memory": "study_6x6_memory",
     "guided": "study_6x6_guided",
 }
+#: more learned policies per task: row name -> scenario stem (the same simulator and seeds as the task,
+#: other observations or training); a row is played when both the scenario and its policy exist
+STUDY_VARIANTS: dict[str, dict[str, str]] = {
+    "moving": {"ppo-plain": "study_6x6_moving_plain", "ppo-egocentric": "study_6x6_moving_egocentric"},
+}
 #: tasks whose planner rows are measured on another task's episodes (identical simulator and seeds)
 PLANNERS_FROM: dict[str, str] = {"memory": "moving", "guided": "moving"}
 
@@ -209,6 +214,14 @@ def run_study(
             rows["ppo"] = evaluate_method(sc, "ppo", episodes, seed, policy_path=pol)
             rows["ppo"]["policy"] = str(pol)
             say(_line(task, "ppo", rows["ppo"]))
+        for row_name, v_stem in STUDY_VARIANTS.get(task, {}).items():
+            v_path = sdir / f"{v_stem}.yaml"
+            v_pol = _policy_for(pdir, v_stem)
+            if v_pol is None or not v_path.is_file():
+                continue
+            rows[row_name] = evaluate_method(load_scenario(v_path), "ppo", episodes, seed, policy_path=v_pol)
+            rows[row_name]["policy"] = str(v_pol)
+            say(_line(task, row_name, rows[row_name]))
         source = PLANNERS_FROM.get(task)
         if source is None or source not in chosen:
             for n in names:

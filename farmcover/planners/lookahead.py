@@ -1,27 +1,28 @@
-"""Rollout lookahead over the frontier rule: each drone's target is the one whose greedy future ends first.
+"""Fortified rollout over the frontier rule: keep the plan whose play-out to the end finishes first.
 
 After D. P. Bertsekas, J. N. Tsitsiklis and C. Wu, "Rollout algorithms for combinatorial optimization",
-Journal of Heuristics 3 (1997): a base heuristic (here the nearest-first frontier rule) is improved by
-trying a few first decisions and letting the heuristic play out the rest of the episode from each one;
-the decision whose play-out finishes earliest is taken, and the same choice is made again at the next
-step. With an exact model, and the previous step's choice among the candidates, the rolled-out policy
-never finishes later than its own play-outs predict.
+Journal of Heuristics 3 (1997), in its *fortified* form: a base heuristic (the nearest-first frontier
+rule) is played out to the end of the episode from a few different first decisions, the play-out that
+finishes first becomes the plan, and the plan is kept until a later play-out beats it. With an exact
+model the finish the plan promises can then only come earlier, never later.
 
-Model of a play-out (:func:`_playout`): the drones move in index order one cell per step, never into a
-cell shadowed at the step they would enter it (the forecast is read once per real step, beyond it the
-last forecast step repeats), never into a cell another drone holds; a drone covers the cell it stands
-on when that cell is unshadowed. Each drone heads for its committed target until it is covered, then
-for the uncovered cell it reaches first (by shadow-aware arrival, :func:`farmcover.planners.base._arrivals`)
-among those no other drone is heading for; ties go to the cell with most covered or blocked
-neighbours (no holes left behind), then to the first in row-major order. A play-out ends when every
-cell is covered; its cost is that step (the makespan), ties broken by the sum of the cells' cover steps
-(cover early), then by the candidate's own arrival.
+The model (:func:`_playout`) is the core's own rules under the shadow forecast: drones move in index
+order one cell per step, never into a cell shadowed at the step they would enter it or held by another
+drone, and cover the cell they stand on when it is unshadowed. Each drone works through its planned
+cells (covered ones skipped), then takes the greedy rule's: the uncovered cell it reaches first by
+shadow-aware arrival (waiting allowed) among those no other drone is heading for, ties to the cell with
+most covered or blocked neighbours, then row-major. A plan is the list of cells each drone headed for;
+played again from the state it was made in, it gives the same play-out.
 
-Candidates of a drone: its previous target, its ``n_near`` nearest uncovered cells, and the nearest
-cell of each of the ``n_parts`` nearest connected pieces of the uncovered cells. The drones choose in
-index order, each against the others' latest choices. The real move toward the chosen target is the
-shared navigator's (:class:`farmcover.planners.base.PathFollower`): drone collisions, deadlock swaps and
-the sweep-up fallback are those of ``frontier``.
+Each step (:func:`plan_step`) tries, besides the kept plan: for each drone, each of its ``n_near``
+nearest uncovered cells and the nearest cell of ``n_parts`` other uncovered pieces as its next cell
+(then greedy, the others finishing their current cell first), and ``n_random`` play-outs of a noisy
+greedy rule (cells within 2 steps of the nearest, random weight on the arrival), seeded by the state so
+the batch does not matter. Cost: makespan, then the sum of the cells' cover steps. The drones take the
+plan's first moves. With the ``wind`` model the forecast is exact for ``clouds.forecast_horizon`` steps
+(beyond, its last step repeats); probabilistic forecasts are read for ``inexact_horizon`` steps
+(shadow where p > ½) and taken as clear after. When no play-out finishes within ``rollout_steps`` the
+env moves by the ``frontier`` rule for that step.
 """
 
 from __future__ import annotations

@@ -17,6 +17,7 @@ from farmcover.errors import FarmcoverError
 REPO = Path(__file__).resolve().parents[2]
 SCEN = REPO / "scenarios"
 POLICY = REPO / "policies" / "study_6x6_moving" / "model.zip"
+PLAIN = REPO / "policies" / "study_6x6_moving_plain" / "model.zip"
 
 
 def test_study_scenarios_and_lower_bounds() -> None:
@@ -158,11 +159,18 @@ def test_headline_numbers_regression() -> None:
     # far better than the study's moving-obstacle policy (mean 65.1, max 205)
     assert best["steps_mean"] < 0.7 * study.STUDY_PUBLISHED["moving"]["mean"]
     if POLICY.is_file():
-        # the shipped policy on seeds 0..99: 100 % completion, 44.62 ± 9.67 steps (max 84)
+        # the shipped best learned policy (frontier guidance, imitation + PPO) on seeds 0..99: 100 %
+        # completion, 38.66 ± 3.57 steps (max 54), inside the learned-policy targets (44 / 77 / 7)
         ppo = moving["ppo"]
         assert ppo["completion_rate"] == 1.0
-        assert ppo["steps_mean"] == pytest.approx(44.62, abs=1.5)
-        assert ppo["steps_max"] <= 100
+        assert ppo["steps_mean"] == pytest.approx(38.66, abs=1.0)
+        assert ppo["steps_max"] <= 77 and ppo["steps_std"] <= 7.0
+    if PLAIN.is_file():
+        # the study's setting (plain observation, PPO from scratch) on seeds 0..99: 44.62 ± 9.67 (max 84)
+        plain = moving["ppo-plain"]
+        assert plain["completion_rate"] == 1.0
+        assert plain["steps_mean"] == pytest.approx(44.62, abs=1.5)
+        assert plain["steps_max"] <= 100
     two = r["multi"]["study_6x6_moving_2drones"]["rows"]["frontier"]
     assert two["completion_rate"] == 1.0
     assert two["ratio_to_lower_bound_mean"] == pytest.approx(1.176, abs=0.06)

@@ -80,15 +80,11 @@ def test_same_seeds_same_result_whatever_the_batch() -> None:
 def test_cli_lists_planners_and_rejects_unknown(corridor: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["evaluate", "--planner", "list"]) == 0
     names = capsys.readouterr().out.split()
-    assert names == [
-        "stc",
-        "partition-stc",
-        "stc-replan",
-        "longest-path",
-        "islands-stc",
-        "frontier",
-        "guided",
-    ]
+    from farmcover.planners import PLANNER_NAMES
+
+    # every registered planner, in registry order; the study's baselines and the guided mode among them
+    assert names == list(PLANNER_NAMES)
+    assert {"stc", "partition-stc", "stc-replan", "longest-path", "islands-stc", "frontier", "guided"} <= set(names)
     assert main(["evaluate", str(corridor), "--planner", "nope"]) == 2
     assert "unknown planner 'nope'" in capsys.readouterr().err
 
