@@ -41,13 +41,15 @@ def _cell(value: Any) -> str:
     return str(value)
 
 
-def evaluation_table(scenario: Scenario, policy: Any, episodes: int, seed: int) -> list[tuple[str, dict]]:
-    """``(name, summary)`` of the policy and of every planner over ``episodes`` episodes from ``seed``."""
+def evaluation_table(
+    scenario: Scenario, policy: Any, episodes: int, seed: int, planners: list[str] | None = None
+) -> list[tuple[str, dict]]:
+    """``(name, summary)`` of the policy and the planners (all when None), ``episodes`` from ``seed``."""
     from farmcover.evaluate import rollout, summarize
     from farmcover.planners import PLANNER_NAMES, get_planner
 
     rows = [("PPO (this policy)", summarize(rollout(scenario, policy, episodes=episodes, seed=seed)))]
-    for name in PLANNER_NAMES:
+    for name in planners if planners is not None else PLANNER_NAMES:
         rows.append((name, summarize(rollout(scenario, get_planner(name), episodes=episodes, seed=seed))))
     return rows
 
@@ -72,8 +74,32 @@ def _best_info(run_dir: Path) -> dict[str, Any]:
     return row_best
 
 
+def _imitation_rows(run_dir: Path, sc: Scenario) -> list[str]:
+    """Card rows for the imitation warm-start and the guidance source, when the run had them."""
+    rows = []
+    if sc.observation.guidance_planner != "guided" and sc.observation.preset in (
+        "egocentric",
+        "study_guided",
+    ):
+        rows.append(f"| guidance | the `{sc.observation.guidance_planner}` planner's next step |")
+    path = run_dir / "imitation.json"
+    if path.is_file():
+        im = json.loads(path.read_text(encoding="utf-8"))
+        rows.append(
+            f"| imitation warm-start | {im['rounds']} DAgger rounds from `{im['teacher']}`, "
+            f"{im['samples']:,} agent-steps, {im['seconds']:.0f} s (inside the wall time), fit accuracy "
+            f"{im['final_accuracy']:.1%}; the timesteps above are PPO's after it |"
+        )
+    return rows
+
+
 def write_card(
-    scenario_path: Path, run_dir: Path, out_root: Path, episodes: int, use_best: bool = False
+    scenario_path: Path,
+    run_dir: Path,
+    out_root: Path,
+    episodes: int,
+    use_best: bool = False,
+    planners: list[str] | None = None,
 ) -> Path:
     """Copy the run's model.zip (or best_model.zip) to ``out_root/<stem>/`` and write MODEL_CARD.md."""
     from farmcover.train.load import LearnedPolicy
@@ -93,7 +119,7 @@ def write_card(
     os.replace(tmp, dest / "model.zip")
     policy = LearnedPolicy.from_file(sc, dest / "model.zip", deterministic=sc.evaluation.deterministic)
     seed = sc.evaluation.seed
-    rows = evaluation_table(sc, policy, episodes, seed)
+    rows = evaluation_table(sc, policy, episodes, seed, planners)
     lines = [
         f"# Model card: {sc.display_name}",
         "",
@@ -124,6 +150,7 @@ def write_card(
         + " |",
         f"| training wall time | {state['wall_s']:.0f} s on {info['platform']['cpus']} CPU cores, "
         f"{info.get('torch_threads', 1)} torch thread |",
+        *_imitation_rows(run_dir, sc),
         f"| n_envs × drones | {info['n_envs']} × {info['drones']} |",
         f"| PPO settings | `{json.dumps(info['ppo'], sort_keys=True)}` |",
         f"| network | MLP {list(sc.training.net_arch)} {sc.training.activation}"
@@ -133,7 +160,12 @@ def write_card(
         "",
         f"## Evaluation: {episodes} episodes, seeds {seed}..{seed + episodes - 1}, deterministic actions",
         "",
-        "Steps statistics are over completed episodes; the lower bound is ceil((free − k)/k) steps.",
+        "Steps statistics are over completed episodes; the lower bound is ceil((free − k)/k) steps."
+        + (
+            ""
+            if planners is None
+            else " Planners shown: a selection; docs/results.md has every planner on the same seeds."
+        ),
         "",
         "| policy | " + " | ".join(label for _, label in COLUMNS) + " |",
         "| --- | " + " | ".join("---:" for _ in COLUMNS) + " |",
@@ -144,7 +176,7 @@ def write_card(
         "",
         f"Lower bound: {rows[0][1]['lower_bound_mean']:.0f} steps. Evaluated on {platform.machine()} with "
         f"{os.cpu_count()} cores. Reproduce: `python -m farmcover.train.card scenarios/{scenario_path.name} "
-        f"RUN_DIR --episodes {episodes}`.",
+        f"RUN_DIR --episodes {episodes}" + (f" --planners {','.join(planners)}" if planners else "") + "`.",
         "",
     ]
     write_atomic(dest / "MODEL_CARD.md", "\n".join(lines))
@@ -158,8 +190,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("policies"))
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--best", action="store_true", help="ship best_model.zip instead of model.zip")
+    parser.add_argument("--planners", help="comma-separated planners to compare with (default: all)")
     args = parser.parse_args(argv)
-    dest = write_card(args.scenario, args.run_dir, args.out, args.episodes, use_best=args.best)
+    planners = args.planners.split(",") if args.planners else None
+    dest = write_card(
+        args.scenario, args.run_dir, args.out, args.episodes, use_best=args.best, planners=planners
+    )
     print(dest / "MODEL_CARD.md")
     return 0
 

@@ -96,3 +96,11 @@ def test_model_card_lists_policy_and_planners(trained, tmp_path: Path) -> None:
     )
     assert "| PPO (this policy) |" in card and "| stc |" in card
     assert "seeds 0..3" in card
+
+
+def test_model_card_with_a_planner_selection(trained, tmp_path: Path) -> None:
+    path, run = trained
+    dest = write_card(path, run, tmp_path / "policies", episodes=2, planners=["frontier"])
+    card = (dest / "MODEL_CARD.md").read_text()
+    assert "| frontier |" in card and "| stc |" not in card
+    assert "--planners frontier`" in card and "a selection" in card
