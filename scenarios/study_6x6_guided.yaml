@@ -19,8 +19,14 @@ observation:
 episode:
   max_steps: 400
 training:
-  timesteps: 1000000
-  quick_timesteps: 100000
-  n_envs: 16
+  # imitation warm-start from the guided planner (its STC guidance is what the policy sees), then PPO
+  timesteps: 300000
+  quick_timesteps: 40960
+  n_envs: 32
   net_arch: [64, 64]
   activation: tanh
+  imitation: {planner: guided, steps_per_round: 30000, rounds: 3, epochs: 6}
+  ppo: {n_steps: 128, batch_size: 512, n_epochs: 4, learning_rate: 0.0001, ent_coef: 0.001, clip_range: 0.1, gae_lambda: 0.95, gamma: 0.97}
+  eval_every: 100000
+  eval_episodes: 50
+  checkpoint_every: 100000

@@ -16,14 +16,20 @@ clouds:
   shadow_fraction: 0.15
 observation:
   preset: egocentric
+  # the guidance channel shows the frontier-rollout planner's next step (docs/training.md)
+  guidance_planner: frontier-rollout
 training:
-  # about 10 minutes on 2 cores (~1.7k agent-steps/s); make train runs quick_timesteps
-  timesteps: 1000000
-  quick_timesteps: 200000
+  # imitation warm-start from frontier-rollout, then PPO fine-tuning: under 10 minutes on 2 cores in all
+  # (the planner plays every step out to the end of the episode, so a step costs milliseconds);
+  # make train runs quick_timesteps of PPO after the same warm-start
+  timesteps: 61440
+  quick_timesteps: 8192
   n_envs: 16
-  # potential-based shaping toward the STC guidance path while training (docs/training.md): at equal steps it
-  # raised the evaluation completion rate from 0.2 to 0.75 after 550k steps
+  imitation: {planner: frontier-rollout, steps_per_round: 20000, rounds: 2, epochs: 6}
+  # potential-based shaping toward the guidance cell while training (docs/training.md)
   guidance_shaping: 1.0
-  ppo: {n_steps: 128, batch_size: 1024, n_epochs: 4, learning_rate: 0.0003, gamma: 0.99, ent_coef: 0.01}
-  checkpoint_every: 50000
-  eval_every: 50000
+  # fine-tuning: a small step size and clip range keep PPO close to the imitated policy
+  ppo: {n_steps: 128, batch_size: 1024, n_epochs: 4, learning_rate: 0.0001, gamma: 0.99, ent_coef: 0.001, clip_range: 0.1}
+  checkpoint_every: 20480
+  eval_every: 20480
+  eval_episodes: 50
