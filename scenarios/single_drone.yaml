@@ -15,12 +15,16 @@ clouds:
   shadow_fraction: 0.15
 observation:
   preset: egocentric
+  # the guidance channel shows the frontier-rollout planner's next step (docs/training.md)
+  guidance_planner: frontier-rollout
 training:
-  timesteps: 800000
-  quick_timesteps: 200000
-  n_envs: 32
-  ppo: {n_steps: 128, batch_size: 1024, n_epochs: 4, learning_rate: 0.0005, gamma: 0.99, ent_coef: 0.01}
-  # potential-based shaping toward the STC guidance path while training (docs/training.md)
+  # imitation warm-start from frontier-rollout, then PPO fine-tuning: a few minutes on 2 cores
+  timesteps: 61440
+  quick_timesteps: 8192
+  n_envs: 16
+  imitation: {planner: frontier-rollout, steps_per_round: 20000, rounds: 2, epochs: 6}
   guidance_shaping: 1.0
-  checkpoint_every: 50000
-  eval_every: 50000
+  ppo: {n_steps: 128, batch_size: 1024, n_epochs: 4, learning_rate: 0.0001, gamma: 0.99, ent_coef: 0.001, clip_range: 0.1}
+  checkpoint_every: 20480
+  eval_every: 20480
+  eval_episodes: 50

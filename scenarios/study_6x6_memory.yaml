@@ -19,8 +19,15 @@ observation:
 episode:
   max_steps: 400
 training:
-  timesteps: 1000000
-  quick_timesteps: 100000
-  n_envs: 16
+  # imitation warm-start from the frontier planner, then PPO (the observation holds no guidance, so the
+  # imitated policy is only a start: docs/training.md)
+  timesteps: 1500000
+  quick_timesteps: 40960
+  n_envs: 32
   net_arch: [64, 64]
   activation: tanh
+  imitation: {planner: frontier, steps_per_round: 30000, rounds: 4, epochs: 8}
+  ppo: {n_steps: 128, batch_size: 512, n_epochs: 10, learning_rate: 0.0003, ent_coef: 0.005, gae_lambda: 0.95, gamma: 0.97}
+  eval_every: 100000
+  eval_episodes: 50
+  checkpoint_every: 100000
