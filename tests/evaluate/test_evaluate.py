@@ -84,7 +84,9 @@ def test_cli_lists_planners_and_rejects_unknown(corridor: Path, capsys: pytest.C
 
     # every registered planner, in registry order; the study's baselines and the guided mode among them
     assert names == list(PLANNER_NAMES)
-    assert {"stc", "partition-stc", "stc-replan", "longest-path", "islands-stc", "frontier", "guided"} <= set(names)
+    assert {"stc", "partition-stc", "stc-replan", "longest-path", "islands-stc", "frontier", "guided"} <= set(
+        names
+    )
     assert main(["evaluate", str(corridor), "--planner", "nope"]) == 2
     assert "unknown planner 'nope'" in capsys.readouterr().err
 
