@@ -92,6 +92,31 @@ def _heap_pop(hk: NDArray[np.int64], hv: NDArray[np.int64], n: int) -> tuple[int
 
 
 @numba.njit(cache=True)
+def _entry_time(
+    shade: NDArray[np.bool_], busy1: NDArray[np.bool_], nr: int, nc: int, a: int, max_time: int
+) -> int:
+    """First step at or after ``a + 1`` at which cell (nr, nc) is unshadowed and not held at step 1.
+
+    ``shade[s]`` is the shadow at step s+1 (the last one repeats); ``max_time + 1`` when the cell stays
+    shadowed for good as far as the forecast knows, or not before ``max_time``.
+    """
+    T = shade.shape[0]
+    tau = a + 1
+    while tau <= max_time:
+        s = tau - 1 if tau - 1 < T else T - 1
+        if T > 0 and shade[s, nr, nc]:
+            if tau - 1 >= T:
+                return max_time + 1
+            tau += 1
+            continue
+        if tau == 1 and busy1[nr, nc]:
+            tau += 1
+            continue
+        break
+    return tau
+
+
+@numba.njit(cache=True)
 def _arrivals(
     free: NDArray[np.bool_],
     shade: NDArray[np.bool_],
@@ -108,7 +133,6 @@ def _arrivals(
     ``busy`` cells are never entered. Returns the arrival grid and the arrival time of the goals (−1: none).
     """
     H, W = free.shape
-    T = shade.shape[0]
     arr = np.full((H, W), UNREACHED, dtype=np.int32)
     done = np.zeros((H, W), dtype=np.bool_)
     # the heap grows on demand: most searches stop after a few cells
@@ -134,20 +158,7 @@ def _arrivals(
             nr, nc = r + _DR[d], c + _DC[d]
             if not (0 <= nr < H and 0 <= nc < W) or not free[nr, nc] or busy[nr, nc] or done[nr, nc]:
                 continue
-            # first step at or after a+1 at which (nr, nc) is unshadowed (and not held at step 1)
-            tau = a + 1
-            while tau <= max_time:
-                s = tau - 1 if tau - 1 < T else T - 1
-                if T > 0 and shade[s, nr, nc]:
-                    if tau - 1 >= T:
-                        tau = max_time + 1  # shadowed for good as far as the forecast knows
-                        break
-                    tau += 1
-                    continue
-                if tau == 1 and busy1[nr, nc]:
-                    tau += 1
-                    continue
-                break
+            tau = _entry_time(shade, busy1, nr, nc, a, max_time)
             if tau <= max_time and tau < arr[nr, nc]:
                 arr[nr, nc] = tau
                 if n >= hk.shape[0]:

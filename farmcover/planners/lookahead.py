@@ -33,7 +33,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from farmcover.planners.base import UNREACHED, _envs, _first_cell, _heap_pop, _heap_push
+from farmcover.planners.base import UNREACHED, _entry_time, _envs, _first_cell, _heap_pop, _heap_push
 from farmcover.planners.frontier import FrontierPlanner
 from farmcover.sim.actions import STAY
 
@@ -84,7 +84,6 @@ def _arrivals_within(
     """Earliest arrivals as :func:`farmcover.planners.base._arrivals` (no cell busy beyond step 1), final
     for every cell reached by the first goal's time + ``slack``; returns (arrivals, first goal's time)."""
     H, W = free.shape
-    T = shade.shape[0]
     arr = np.full((H, W), UNREACHED, dtype=np.int32)
     done = np.zeros((H, W), dtype=np.bool_)
     hk = np.empty(4 * H * W + 4, dtype=np.int64)
@@ -108,19 +107,7 @@ def _arrivals_within(
             nr, nc = r + _DR[d], c + _DC[d]
             if not (0 <= nr < H and 0 <= nc < W) or not free[nr, nc] or done[nr, nc]:
                 continue
-            tau = a + 1
-            while tau <= max_time:
-                q = tau - 1 if tau - 1 < T else T - 1
-                if T > 0 and shade[q, nr, nc]:
-                    if tau - 1 >= T:
-                        tau = max_time + 1
-                        break
-                    tau += 1
-                    continue
-                if tau == 1 and busy1[nr, nc]:
-                    tau += 1
-                    continue
-                break
+            tau = _entry_time(shade, busy1, nr, nc, a, max_time)
             if tau <= max_time and tau < arr[nr, nc]:
                 arr[nr, nc] = tau
                 n = _heap_push(hk, hv, n, tau, nr * W + nc)
