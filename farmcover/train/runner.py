@@ -302,14 +302,14 @@ def train(
                 learn_s += time.perf_counter() - t_learn
             steps = int(model.num_timesteps)
             if cb.stop_requested:
-                path = save_checkpoint(model, ckpt_dir, steps, tr.keep_checkpoints)
-                record_state(steps)
-                signum = getattr(cb, "signum", signal.SIGINT)
-                raise TrainingInterrupted(
-                    f"interrupted by {signal.Signals(signum).name} at {steps} steps; checkpoint {path} "
-                    f"(continue with --resume)",
-                    path,
-                    signum,
+                raise _interrupted(
+                    model,
+                    ckpt_dir,
+                    tr.keep_checkpoints,
+                    record_state,
+                    cb,
+                    f"at {steps} steps",
+                    "continue with",
                 )
             stage_over = cb.advance or (
                 not stage.last
@@ -363,6 +363,21 @@ def train(
     return TrainResult(run_dir, model_path, steps, wall, rate, resumed_from, evaluation, imitation)
 
 
+def _interrupted(
+    model: PPO, ckpt_dir: Path, keep: int, record_state: Any, cb: RunCallback, where: str, then: str
+) -> TrainingInterrupted:
+    """Checkpoint the model after a stop request and return the exception that ends the run."""
+    steps = int(model.num_timesteps)
+    path = save_checkpoint(model, ckpt_dir, steps, keep)
+    record_state(steps)
+    signum = getattr(cb, "signum", signal.SIGINT)
+    return TrainingInterrupted(
+        f"interrupted by {signal.Signals(signum).name} {where}; checkpoint {path} ({then} --resume)",
+        path,
+        signum,
+    )
+
+
 def _check_imitation(scenario: Scenario) -> None:
     from farmcover.planners import PLANNER_NAMES
 
@@ -390,15 +405,10 @@ def _imitate(
     try:
         report = pretrain(scenario, model, seed, say=say, should_stop=lambda: cb.stop_requested)
     except ImitationInterrupted:
-        steps = int(model.num_timesteps)
-        path = save_checkpoint(model, ckpt_dir, steps, scenario.training.keep_checkpoints)
-        record_state(steps)
-        signum = getattr(cb, "signum", signal.SIGINT)
-        raise TrainingInterrupted(
-            f"interrupted by {signal.Signals(signum).name} during the imitation warm-start; "
-            f"checkpoint {path} (--resume repeats the warm-start from it)",
-            path,
-            signum,
+        keep = scenario.training.keep_checkpoints
+        where = "during the imitation warm-start"
+        raise _interrupted(
+            model, ckpt_dir, keep, record_state, cb, where, "repeat the warm-start with"
         ) from None
     cb.wall_offset_s += report.seconds
     say(
