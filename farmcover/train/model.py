@@ -139,7 +139,11 @@ class SmallCnn(BaseFeaturesExtractor):
         self.linear = torch.nn.Sequential(torch.nn.Linear(n_flat, features_dim), torch.nn.ReLU())
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
-        return self.linear(self.cnn(observations.float()))
+        # a channels-last input takes oneDNN's faster convolution kernels on the CPU: a training step of the
+        # two_drones images (forward, backward, Adam; batch 1024, one thread) took 29 ms instead of 54
+        # (median of 30 interleaved steps); the weights stay in the default layout SB3's init expects
+        x = observations.float().contiguous(memory_format=torch.channels_last)
+        return self.linear(self.cnn(x))
 
 
 def policy_kwargs(scenario: Scenario, observation_space: gym.Space) -> dict[str, Any]:

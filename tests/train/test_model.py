@@ -97,3 +97,17 @@ def test_training_only_shaping_override(make_scenario, tiny_yaml: str) -> None:
     ):
         ppo_kwargs(sc)
     assert training_scenario(make_scenario(tiny_yaml)).rewards.guidance_shaping == 0.0
+
+
+def test_small_cnn_channels_last_input_gives_the_same_features() -> None:
+    torch.manual_seed(0)
+    net = SmallCnn(gym.spaces.Box(0.0, 1.0, (11, 11, 11), np.float32))
+    x = torch.rand(64, 11, 11, 11)
+    with torch.no_grad():
+        plain = net.linear(net.cnn(x.contiguous()))  # the default layout, as before the channels-last input
+        got = net(x)
+    assert got.shape == (64, 128)
+    torch.testing.assert_close(got, plain, rtol=1e-5, atol=1e-6)
+    # gradients flow to every weight through the channels-last path
+    net(x).sum().backward()
+    assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in net.parameters())
