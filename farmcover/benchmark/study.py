@@ -55,7 +55,11 @@ STUDY_TASKS: dict[str, str] = {
 #: more learned policies per task: row name -> scenario stem (the same simulator and seeds as the task,
 #: other observations or training); a row is played when both the scenario and its policy exist
 STUDY_VARIANTS: dict[str, dict[str, str]] = {
-    "moving": {"ppo-plain": "study_6x6_moving_plain", "ppo-egocentric": "study_6x6_moving_egocentric"},
+    "moving": {
+        "ppo-plain": "study_6x6_moving_plain",
+        "ppo-egocentric": "study_6x6_moving_egocentric",
+        "ppo-curriculum": "study_6x6_moving_curriculum",
+    },
 }
 #: tasks whose planner rows are measured on another task's episodes (identical simulator and seeds)
 PLANNERS_FROM: dict[str, str] = {"memory": "moving", "guided": "moving"}

@@ -22,6 +22,7 @@ MAX_RATIO = {
     "single_drone": 1.3,
     "study_6x6_moving": 1.25,
     "study_6x6_moving_egocentric": 1.25,
+    "study_6x6_moving_curriculum": 1.6,
     "study_6x6_moving_plain": 1.45,
     "study_6x6_guided": 1.45,
     "study_6x6_memory": 1.6,
