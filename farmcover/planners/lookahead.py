@@ -82,7 +82,12 @@ def _arrivals_within(
     slack: int,
 ) -> tuple[NDArray[np.int32], int]:
     """Earliest arrivals as :func:`farmcover.planners.base._arrivals` (no cell busy beyond step 1), final
-    for every cell reached by the first goal's time + ``slack``; returns (arrivals, first goal's time)."""
+    for every cell reached by the first goal's time + ``slack``; returns (arrivals, first goal's time).
+
+    Kept apart from ``_arrivals`` (which it mirrors, sharing ``_entry_time``) because the play-outs call it
+    thousands of times a step: calling ``_arrivals`` with an all-false ``busy`` grid and its growable heap
+    made ``frontier-rollout`` 20 % slower on two_drones (30 episodes: 2.5 s against 2.1 s).
+    """
     H, W = free.shape
     arr = np.full((H, W), UNREACHED, dtype=np.int32)
     done = np.zeros((H, W), dtype=np.bool_)
