@@ -40,8 +40,8 @@ class ImitationReport:
 
     teacher: str
     rounds: int
+    #: recorded agent-steps (observation, teacher action) over all rounds
     samples: int
-    agent_steps: int
     seconds: float
     #: per round after the first: share of the policy's own actions that matched the teacher's
     agreement: list[float]
@@ -274,7 +274,6 @@ def pretrain(
         teacher=im.planner,
         rounds=im.rounds,
         samples=samples,
-        agent_steps=samples,
         seconds=round(time.perf_counter() - t0, 3),
         agreement=agreement,
         final_loss=round(loss, 5),
