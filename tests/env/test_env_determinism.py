@@ -35,10 +35,24 @@ def test_two_envs_same_seed_same_500_steps(clouds: str) -> None:
     assert not np.array_equal(np.stack(o1), np.stack(o3)), "another seed should play another episode"
 
 
-@pytest.mark.parametrize(("clouds", "preset"), [("grid", "egocentric"), ("wind", "study_memory")])
-def test_native_supersuit_and_pettingzoo_agree_for_500_steps(clouds: str, preset: str) -> None:
+@pytest.mark.parametrize(
+    ("clouds", "preset", "guidance", "side"),
+    [
+        ("grid", "egocentric", "guided", 5),
+        ("wind", "study_memory", "guided", 5),
+        # a planner's next step as guidance on a 3×4 field, where random walks finish at different steps:
+        # the auto-reset of one env must not change the other envs' guidance
+        ("wind", "egocentric", "frontier-rollout", 3),
+    ],
+)
+def test_native_supersuit_and_pettingzoo_agree_for_500_steps(
+    clouds: str, preset: str, guidance: str, side: int
+) -> None:
     n, k, steps, seed = 3, 2, 500, 7
-    sc = scenario(rows=5, cols=5, k=k, clouds=clouds, preset=preset, max_steps=30)
+    sc = scenario(
+        rows=side, cols=side + (side < 5), k=k, clouds=clouds, preset=preset, max_steps=30,
+        observation={"guidance_planner": guidance},
+    )  # fmt: skip
     actions = np.random.default_rng(0).integers(0, 5, (steps, n * k))
     native = FarmcoverVecEnv(sc, n, seed=seed)
     ss = supersuit_vec_env(sc, n, seed=seed)
@@ -48,6 +62,7 @@ def test_native_supersuit_and_pettingzoo_agree_for_500_steps(clouds: str, preset
     np.testing.assert_array_equal(o_nat, o_ss)
     np.testing.assert_array_equal(o_nat, o_pz)
     episodes = 0
+    partial = 0
     for t in range(steps):
         a = actions[t]
         o_nat, r_nat, d_nat, i_nat = native.step(a)
@@ -73,4 +88,8 @@ def test_native_supersuit_and_pettingzoo_agree_for_500_steps(clouds: str, preset
         np.testing.assert_allclose(r_nat, rew_pz, err_msg=f"step {t}")
         np.testing.assert_array_equal(d_nat, d_ss)
         np.testing.assert_array_equal(d_nat, done_pz)
+        ended = d_nat.reshape(n, k)[:, 0]
+        partial += int(ended.any() and not ended.all())
     assert episodes >= 3 * (steps // 30) - 3, "auto-resets must have happened"
+    if side < 5:
+        assert partial >= 10, "some envs must have been reset while others went on"
