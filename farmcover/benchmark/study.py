@@ -213,18 +213,15 @@ def run_study(
         path = sdir / f"{stem}.yaml"
         sc = load_scenario(path)
         rows: dict[str, dict[str, Any]] = {}
-        pol = _policy_for(pdir, stem)
-        if pol is not None:
-            rows["ppo"] = evaluate_method(sc, "ppo", episodes, seed, policy_path=pol)
-            rows["ppo"]["policy"] = str(pol)
-            say(_line(task, "ppo", rows["ppo"]))
-        for row_name, v_stem in STUDY_VARIANTS.get(task, {}).items():
-            v_path = sdir / f"{v_stem}.yaml"
-            v_pol = _policy_for(pdir, v_stem)
-            if v_pol is None or not v_path.is_file():
+        # the task's own policy first, then the variants (other observations or training, same episodes)
+        for row_name, p_stem in {"ppo": stem, **STUDY_VARIANTS.get(task, {})}.items():
+            p_path = sdir / f"{p_stem}.yaml"
+            pol = _policy_for(pdir, p_stem)
+            if pol is None or not p_path.is_file():
                 continue
-            rows[row_name] = evaluate_method(load_scenario(v_path), "ppo", episodes, seed, policy_path=v_pol)
-            rows[row_name]["policy"] = str(v_pol)
+            p_sc = sc if p_stem == stem else load_scenario(p_path)
+            rows[row_name] = evaluate_method(p_sc, "ppo", episodes, seed, policy_path=pol)
+            rows[row_name]["policy"] = str(pol)
             say(_line(task, row_name, rows[row_name]))
         source = PLANNERS_FROM.get(task)
         if source is None or source not in chosen:
