@@ -22,6 +22,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
 from farmcover.errors import LimitExceededError, ScenarioError
+from farmcover.flight.config import FlightSection
 
 #: Largest scenario file read, in bytes. Raise with ``load_scenario(..., max_bytes=...)``.
 MAX_SCENARIO_BYTES = 1_000_000
@@ -159,6 +160,8 @@ class FleetSection(StrictModel):
     battery_s: Annotated[float, Field(gt=0)] | None = None
     #: flight altitude for exported missions; the camera altitude (or 60 m) when omitted
     altitude_m: Annotated[float, Field(gt=0, le=10_000)] | None = None
+    #: flight model (airframe, battery, turns, wind: docs/missions.md); not in dumps or digests when unset
+    flight: FlightSection | None = Field(default=None, exclude_if=lambda v: v is None)
 
     @model_validator(mode="after")
     def _starts(self) -> FleetSection:

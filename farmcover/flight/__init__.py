@@ -1,0 +1,30 @@
+"""Flight model of a mission: kinematics with turn slow-downs, climb, wind, multirotor power and battery.
+
+See docs/missions.md ("Flight model")::
+
+    from farmcover.flight import FlightSection, fly
+
+    report = fly(xy, hold_s, altitude_m=60, airspeed_mps=8, flight=FlightSection(airframe="mavic3m"))
+    report.time_s, report.energy_wh, report.turns
+"""
+
+from __future__ import annotations
+
+from farmcover.flight.config import AIRFRAMES, AirframeSpec, FlightSection
+from farmcover.flight.kinematics import FlightReport, check_battery, fly, shortest_sortie
+from farmcover.flight.legs import cells_to_xy, straight_legs, turn_angles_deg
+from farmcover.flight.power import PowerModel
+
+__all__ = [
+    "AIRFRAMES",
+    "AirframeSpec",
+    "FlightReport",
+    "FlightSection",
+    "PowerModel",
+    "cells_to_xy",
+    "check_battery",
+    "fly",
+    "shortest_sortie",
+    "straight_legs",
+    "turn_angles_deg",
+]
