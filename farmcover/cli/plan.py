@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 if TYPE_CHECKING:
     from farmcover.export.planning import PlannedPaths
+    from farmcover.flight.config import FlightSection
 
 
 def plan(
@@ -23,10 +24,10 @@ def plan(
     formats: str = typer.Option(
         "plan,wpl,kml,geojson,csv,png",
         "--format",
-        help="Comma-separated: plan,wpl,kml,geojson,csv,png or all.",
+        help="Comma-separated: plan,wpl,kml,geojson,csv,png,wpml (DJI KMZ) or all.",
     ),
     seed: int | None = typer.Option(
-        None, "--seed", help="Episode seed of a rolled-out planner (evaluation.seed)."
+        None, "--seed", min=0, help="Episode seed of a rolled-out planner (evaluation.seed)."
     ),
     firmware: str = typer.Option(
         "px4", "--firmware", help="firmwareType of the .plan: px4, ardupilot, generic."
@@ -34,12 +35,17 @@ def plan(
     altitude_step: float = typer.Option(
         0.0, "--altitude-step", help="Fly drone i this many metres × i higher (separation where paths cross)."
     ),
+    photo_interval: float | None = typer.Option(
+        None,
+        "--photo-interval",
+        help="WPML: a photo every M metres along the route (default one cell; 0 none).",
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),
 ) -> None:
     """Plan the field's coverage; write missions for QGroundControl, Mission Planner and Google Earth."""
     from farmcover.config import load_scenario
     from farmcover.errors import ExportError
-    from farmcover.export import export_missions, parse_formats
+    from farmcover.export import export_missions, parse_formats, summary_rows
     from farmcover.export.files import prepare_out_dir
     from farmcover.export.planning import plan_missions
     from farmcover.export.qgc import FIRMWARE
@@ -55,20 +61,12 @@ def plan(
     sc = load_scenario(scenario)
     grid = build_grid(sc)
     run_seed = sc.evaluation.seed if seed is None else seed
-    missions, planned = plan_missions(sc, grid, planner, run_seed, altitude_step_m=altitude_step)
+    missions, planned = plan_missions(
+        sc, grid, planner, run_seed, altitude_step_m=altitude_step, photo_interval_m=photo_interval
+    )
     written = export_missions(missions, prepare_out_dir(out), fmts, firmware=firmware)
 
-    rows = [
-        {
-            "drone": m.drone,
-            "waypoints": m.n_waypoints,
-            "legs": m.legs,
-            "length_m": round(m.length_m, 1),
-            "est_time_s": round(m.est_time_s, 1),
-            "altitude_m": m.altitude_m,
-        }
-        for m in missions.missions
-    ]
+    rows = summary_rows(missions)
     if as_json:
         summary = {
             "scenario": str(scenario),
@@ -78,21 +76,24 @@ def plan(
             "coverage": round(planned.coverage, 4),
             "altitude_m": sc.altitude_m,
             "speed_mps": sc.fleet.speed_mps,
+            "airframe": missions.flight.airframe,
+            "usable_wh": round(missions.flight.usable_wh, 2),
             "drones": rows,
             "files": [str(p) for p in written],
         }
         typer.echo(json.dumps(summary))
         return
-    _print_table(sc.display_name, planned, rows, sc.fleet.speed_mps, written, out)
+    _print_table(markup_safe(sc.display_name), planned, rows, sc.fleet.speed_mps, written, out, missions.flight)
 
 
 def _print_table(
     name: str,
     planned: PlannedPaths,
-    rows: list[dict[str, float]],
+    rows: list[dict[str, Any]],
     speed_mps: float,
     written: list[Path],
     out: Path,
+    flight: FlightSection,
 ) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -101,27 +102,46 @@ def _print_table(
 
     how = "shadow-free plan" if planned.mode == "static" else f"one episode, seed {planned.info.get('seed')}"
     table = Table(
-        title=f"{name}: {planned.planner} ({how}), {speed_mps:g} m/s",
+        title=f"{name}: {planned.planner} ({how}), {speed_mps:g} m/s, {flight.airframe}",
         title_justify="left",
     )
-    for col in ("drone", "waypoints", "legs", "length (m)", "altitude (m)", "est. flight time"):
+    cols = (
+        "drone",
+        "waypoints",
+        "turns",
+        "length (m)",
+        "altitude (m)",
+        "flight time",
+        "energy (Wh)",
+        "battery",
+    )
+    for col in cols:
         table.add_column(col, justify="right")
     for r in rows:
         table.add_row(
             f"drone_{r['drone']}",
             str(r["waypoints"]),
-            str(r["legs"]),
+            str(r["turns"]),
             f"{r['length_m']:,.0f}",
             f"{r['altitude_m']:g}",
-            format_duration(r["est_time_s"]),
+            format_duration(r["flight_time_s"]),
+            f"{r['energy_wh']:.1f}",
+            f"{r['battery_pct']:.0f} %" + ("" if r["within_battery"] else " (over)"),
         )
     console = Console(soft_wrap=True)
     console.print(table)
-    longest = max((r["est_time_s"] for r in rows), default=0.0)
+    longest = max((r["flight_time_s"] for r in rows), default=0.0)
     console.print(
         f"coverage {100 * planned.coverage:.1f} % of the free cells; "
         f"longest mission {format_duration(longest)}; {len(written)} file(s) in {out}"
     )
+    over = [f"drone_{r['drone']}" for r in rows if not r["within_battery"]]
+    if over:
+        console.print(
+            f"{', '.join(over)}: more than the {flight.usable_wh:.1f} Wh usable "
+            f"({flight.battery_wh:g} Wh less {100 * flight.reserve_fraction:g} % reserve); "
+            "split the field or add drones"
+        )
 
 
 def register(app: typer.Typer) -> None:

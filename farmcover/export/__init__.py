@@ -18,6 +18,7 @@ from farmcover.export.writer import (
     export_missions,
     parse_formats,
     render_files,
+    summary_rows,
 )
 
 __all__ = [
@@ -30,4 +31,5 @@ __all__ = [
     "mission_from_path",
     "parse_formats",
     "render_files",
+    "summary_rows",
 ]

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from farmcover.errors import ExportError
 from farmcover.field.grid import FieldGrid
+from farmcover.flight.legs import straight_legs
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -125,12 +126,8 @@ def collapse_path(cells: IntArray) -> tuple[IntArray, IntArray]:
         ``(waypoints int64[M, 2], waits int64[M])``.
     """
     unique, waits = merge_waits(cells)
-    m = unique.shape[0]
-    keep = np.zeros(m, dtype=bool)
-    keep[0] = keep[-1] = True
-    if m > 2:
-        d = np.diff(unique, axis=0)
-        keep[1:-1] = (d[1:] != d[:-1]).any(axis=1)
+    keep = np.zeros(unique.shape[0], dtype=bool)
+    keep[straight_legs(unique)] = True
     keep |= waits > 0
     return unique[keep], waits[keep]
 

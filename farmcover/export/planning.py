@@ -25,6 +25,8 @@ from farmcover.config import CloudsSection, Scenario
 from farmcover.errors import ExportError, PlanningError
 from farmcover.export.writer import MissionSet, build_missions
 from farmcover.field.grid import FieldGrid
+from farmcover.flight.config import FlightSection
+from farmcover.flight.kinematics import check_battery
 
 #: planners exported as a static, shadow-free plan (no simulation)
 STATIC_PLANNERS = ("partition-stc", "stc")
@@ -136,19 +138,26 @@ def plan_missions(
     seed: int = 0,
     *,
     altitude_step_m: float = 0.0,
+    photo_interval_m: float | None = None,
 ) -> tuple[MissionSet, PlannedPaths]:
     """Plan (or roll out) every drone's path and turn it into missions at the scenario's altitude and speed.
 
-    ``altitude_step_m`` raises drone ``i`` by ``i · altitude_step_m`` above the scenario's altitude.
+    ``altitude_step_m`` raises drone ``i`` by ``i · altitude_step_m`` above the scenario's altitude;
+    ``photo_interval_m`` spaces the WPML photos (default one cell, 0 for none). Missions are flown through
+    ``fleet.flight`` (the ``mavic3m`` preset when unset).
 
     Raises:
         ExportError: the grid has no geographic anchor (checked before any planning).
+        ScenarioError: the battery cannot fly even to the nearest field cell and back, or the speed or the
+            wind does not suit the airframe (checked before any planning).
     """
     if grid.crs is None:
         raise ExportError(
             f"{grid.name}: the grid has no geographic reference, so missions cannot be placed on the map; "
             "give the inline grid an 'origin_lonlat' [lon, lat] or use a field file"
         )
+    flight = scenario.fleet.flight or FlightSection()
+    check_battery(launch_distance_m(scenario, grid), scenario.altitude_m, scenario.fleet.speed_mps, flight)
     planned = plan_paths(scenario, grid, planner, seed)
     missions = build_missions(
         grid,
@@ -159,5 +168,17 @@ def plan_missions(
         planner=planner,
         regions=planned.regions,
         altitude_step_m=altitude_step_m,
+        flight=flight,
+        photo_interval_m=photo_interval_m,
     )
     return missions, planned
+
+
+def launch_distance_m(scenario: Scenario, grid: FieldGrid) -> float:
+    """Distance from ``fleet.launch_lonlat`` to the nearest free cell centre (0 without a launch point)."""
+    if scenario.fleet.launch_lonlat is None or grid.crs is None or grid.n_free == 0:
+        return 0.0
+    x, y = grid.lonlat_to_xy(*scenario.fleet.launch_lonlat)
+    rows, cols = np.nonzero(grid.free)
+    cx, cy = grid.cell_to_xy(rows, cols)
+    return float(np.min(np.hypot(np.asarray(cx) - float(x), np.asarray(cy) - float(y))))

@@ -11,6 +11,7 @@ format       per drone                               combined
 ``geojson``  ``NAME_drone<i>.geojson``               ``NAME.geojson``
 ``csv``      ``NAME_drone<i>.csv``                   ``NAME.csv``
 ``png``      –                                       ``NAME.png`` (field, regions, paths)
+``wpml``     ``NAME_drone<i>.kmz`` (DJI WPML)        –
 ===========  ======================================  ================================================
 """
 
@@ -32,11 +33,16 @@ from farmcover.export.geometry import fence_lonlat, field_lonlat, field_outline_
 from farmcover.export.kml import render_kml
 from farmcover.export.mission import Mission, mission_from_path
 from farmcover.export.qgc import FIRMWARE, render_plan, render_wpl
+from farmcover.export.wpml import render_kmz
 from farmcover.field.grid import FieldGrid
+from farmcover.flight.config import FlightSection
+from farmcover.flight.kinematics import FlightReport, fly
+from farmcover.flight.legs import cells_to_xy
 
 #: every format, in the order files are listed
-FORMATS = ("plan", "wpl", "kml", "geojson", "csv", "png")
+FORMATS = ("plan", "wpl", "kml", "geojson", "csv", "png", "wpml")
 EXTENSIONS = {
+    "wpml": "kmz",
     "plan": "plan",
     "wpl": "waypoints",
     "kml": "kml",
@@ -68,7 +74,11 @@ def parse_formats(spec: str | Iterable[str] | None) -> tuple[str, ...]:
 
 @dataclass(frozen=True, eq=False)
 class MissionSet:
-    """The missions of every drone of one plan, with what is needed to draw and export them."""
+    """The missions of every drone of one plan, with what is needed to draw and export them.
+
+    ``reports`` holds each mission's flight time and energy under ``flight``; ``photo_interval_m`` is the
+    distance between photos of the WPML export (``None``: no photo action).
+    """
 
     name: str
     grid: FieldGrid
@@ -77,6 +87,9 @@ class MissionSet:
     planner: str = ""
     regions: NDArray[np.int32] | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+    flight: FlightSection = field(default_factory=FlightSection)
+    reports: list[FlightReport] = field(default_factory=list)
+    photo_interval_m: float | None = None
 
     @property
     def stem(self) -> str:
@@ -94,24 +107,74 @@ def build_missions(
     planner: str = "",
     regions: NDArray[np.int32] | None = None,
     altitude_step_m: float = 0.0,
+    flight: FlightSection | None = None,
+    photo_interval_m: float | None = None,
 ) -> MissionSet:
     """Turn one cell path per drone into missions (see :func:`farmcover.export.mission.mission_from_path`).
 
     Drone ``i`` flies at ``altitude_m + i · altitude_step_m`` (vertical separation between drones whose paths
-    cross).
+    cross). Each mission is flown through the flight model ``flight`` (the ``mavic3m`` preset when ``None``)
+    for its time and energy. ``photo_interval_m`` spaces the WPML photos (default: one cell; 0: none).
+
+    Raises:
+        ExportError: a path is not a valid cell path, or the grid has no geographic anchor.
+        ScenarioError: the speed or the wind does not suit the flight model.
     """
     if not paths:
         raise ExportError(f"{name}: no drone paths to export")
     if altitude_step_m < 0:
         raise ExportError(f"--altitude-step: must be 0 or more metres (got {altitude_step_m:g})")
+    if photo_interval_m is not None and not photo_interval_m >= 0:
+        raise ExportError(
+            f"--photo: the photo interval must be 0 (none) or more metres (got {photo_interval_m:g})"
+        )
     checked = [np.asarray(p, dtype=np.int64).reshape(-1, 2) for p in paths]
     missions = [
         mission_from_path(grid, p, altitude_m=altitude_m + i * altitude_step_m, speed_mps=speed_mps, drone=i)
         for i, p in enumerate(checked)
     ]
+    model = FlightSection() if flight is None else flight
+    reports = [mission_report(m, grid.cell_size_m, model) for m in missions]
     return MissionSet(
-        name=name, grid=grid, paths=checked, missions=missions, planner=planner, regions=regions
+        name=name,
+        grid=grid,
+        paths=checked,
+        missions=missions,
+        planner=planner,
+        regions=regions,
+        flight=model,
+        reports=reports,
+        photo_interval_m=grid.cell_size_m if photo_interval_m is None else (photo_interval_m or None),
     )
+
+
+def mission_report(mission: Mission, cell_size_m: float, flight: FlightSection) -> FlightReport:
+    """Flight time and energy of one mission under the flight model (see :mod:`farmcover.flight`)."""
+    xy = cells_to_xy(mission.cells, cell_size_m)
+    return fly(xy, mission.hold_s, mission.altitude_m, mission.speed_mps, flight)
+
+
+def summary_rows(plan: MissionSet) -> list[dict[str, Any]]:
+    """One row per drone for ``farmcover plan``'s table and JSON: waypoints, turns, length, time, energy."""
+    rows: list[dict[str, Any]] = []
+    for m, r in zip(plan.missions, plan.reports, strict=True):
+        rows.append(
+            {
+                "drone": m.drone,
+                "waypoints": m.n_waypoints,
+                "legs": m.legs,
+                "turns": r.turns,
+                "stops": r.stops,
+                "length_m": round(m.length_m, 1),
+                "est_time_s": round(m.est_time_s, 1),
+                "flight_time_s": round(r.time_s, 1),
+                "energy_wh": round(r.energy_wh, 2),
+                "battery_pct": round(100 * r.battery_fraction, 1),
+                "within_battery": r.within_battery,
+                "altitude_m": m.altitude_m,
+            }
+        )
+    return rows
 
 
 def render_files(
@@ -140,6 +203,16 @@ def render_files(
                     files[name] = render_plan(m, fence, firmware=firmware)
                 elif fmt == "wpl":
                     files[name] = render_wpl(m)
+                elif fmt == "wpml":
+                    files[name] = render_kmz(
+                        m,
+                        plan.flight,
+                        plan.reports[m.drone]
+                        if plan.reports
+                        else mission_report(m, grid.cell_size_m, plan.flight),
+                        cell_size_m=grid.cell_size_m,
+                        photo_interval_m=plan.photo_interval_m,
+                    )
                 else:
                     files[name] = renderers[fmt]([m])
         if fmt in renderers:

@@ -158,7 +158,7 @@ def test_symlinked_name_is_replaced_not_followed(tmp_path: Path, holed_plan: Mis
 
 
 def test_parse_formats() -> None:
-    assert parse_formats(None) == ("plan", "wpl", "kml", "geojson", "csv", "png")
+    assert parse_formats(None) == ("plan", "wpl", "kml", "geojson", "csv", "png", "wpml")
     assert parse_formats("all") == parse_formats(None)
     assert parse_formats("geojson, PLAN") == ("plan", "geojson")  # canonical order, case-insensitive
     with pytest.raises(ExportError, match="--format: unknown format 'shp' \\(choose from plan,wpl"):
