@@ -43,6 +43,7 @@ def plan(
     as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),
 ) -> None:
     """Plan the field's coverage; write missions for QGroundControl, Mission Planner and Google Earth."""
+    from farmcover.cli.terminal import markup_safe
     from farmcover.config import load_scenario
     from farmcover.errors import ExportError
     from farmcover.export import export_missions, parse_formats, summary_rows
@@ -83,7 +84,8 @@ def plan(
         }
         typer.echo(json.dumps(summary))
         return
-    _print_table(markup_safe(sc.display_name), planned, rows, sc.fleet.speed_mps, written, out, missions.flight)
+    name = markup_safe(sc.display_name)  # a name like '[/bold]' is text, not rich markup
+    _print_table(name, planned, rows, sc.fleet.speed_mps, written, out, missions.flight)
 
 
 def _print_table(
