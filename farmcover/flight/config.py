@@ -151,7 +151,7 @@ def calibrate_power(spec: AirframeSpec) -> tuple[float, float]:
     )
     target_w = spec.battery_wh * 60.0 / spec.flight_min
     v = spec.flight_speed_mps
-    drag = (target_w - base.power_w(v)) / (0.5 * AIR_DENSITY_KG_M3 * v**3)
+    drag = (target_w - float(base.power_w(v))) / (0.5 * AIR_DENSITY_KG_M3 * v**3)
     return hover_w, max(0.0, drag)
 
 
@@ -176,6 +176,10 @@ def preset(name: str) -> dict[str, Any]:
     }
 
 
+#: the values of the default airframe (``mavic3m``); another ``airframe`` replaces them with its own
+_DEFAULT = preset("mavic3m")
+
+
 class FlightSection(BaseModel):
     """Flight model of each drone of the fleet (``fleet.flight``); see docs/missions.md, "Flight model"."""
 
@@ -183,19 +187,19 @@ class FlightSection(BaseModel):
 
     #: airframe preset that fills the keys below that are not given
     airframe: AirframeName = "mavic3m"
-    mass_kg: Annotated[float, Field(gt=0, le=200)]
+    mass_kg: Annotated[float, Field(gt=0, le=200)] = _DEFAULT["mass_kg"]
     #: battery energy of one drone (all its packs), Wh
-    battery_wh: Annotated[float, Field(gt=0, le=100_000)]
+    battery_wh: Annotated[float, Field(gt=0, le=100_000)] = _DEFAULT["battery_wh"]
     #: share of the battery kept unused: a mission may spend at most (1 - reserve) × battery_wh
     reserve_fraction: Annotated[float, Field(ge=0, lt=1)] = 0.2
     #: the airframe's horizontal speed limit; fleet.speed_mps (the cruise airspeed) must not exceed it
-    max_speed_mps: Annotated[float, Field(gt=0, le=100)]
+    max_speed_mps: Annotated[float, Field(gt=0, le=100)] = _DEFAULT["max_speed_mps"]
     #: horizontal acceleration and braking, m/s²
     accel_mps2: Annotated[float, Field(gt=0, le=50)] = 2.0
     decel_mps2: Annotated[float, Field(gt=0, le=50)] = 2.0
     #: vertical speeds of the climb to altitude at the start and the descent at the end
-    climb_mps: Annotated[float, Field(gt=0, le=30)]
-    descent_mps: Annotated[float, Field(gt=0, le=30)]
+    climb_mps: Annotated[float, Field(gt=0, le=30)] = _DEFAULT["climb_mps"]
+    descent_mps: Annotated[float, Field(gt=0, le=30)] = _DEFAULT["descent_mps"]
     #: fly coordinated (curved) turns instead of stopping at each turn point
     curved_turns: bool = False
     #: bank angle of a coordinated turn: radius = v² / (g · tan(bank))
@@ -205,9 +209,9 @@ class FlightSection(BaseModel):
     #: direction the wind blows from, degrees clockwise from north (270 = from the west)
     wind_from_deg: Annotated[float, Field(ge=0, lt=360)] = 270.0
     #: power model (Zeng, Xu & Zhang 2019): hover power and the terms of the speed dependence
-    hover_power_w: Annotated[float, Field(gt=0)]
-    drag_area_m2: Annotated[float, Field(ge=0)]
-    rotor_area_m2: Annotated[float, Field(gt=0)]
+    hover_power_w: Annotated[float, Field(gt=0)] = _DEFAULT["hover_power_w"]
+    drag_area_m2: Annotated[float, Field(ge=0)] = _DEFAULT["drag_area_m2"]
+    rotor_area_m2: Annotated[float, Field(gt=0)] = _DEFAULT["rotor_area_m2"]
     induced_fraction: Annotated[float, Field(ge=0, le=1)] = INDUCED_FRACTION
     tip_speed_mps: Annotated[float, Field(gt=0)] = TIP_SPEED_MPS
 
