@@ -28,6 +28,8 @@ from farmcover.flight.config import FlightSection
 MAX_SCENARIO_BYTES = 1_000_000
 #: Largest number of YAML nodes after alias expansion (guards against "billion laughs" alias bombs).
 MAX_YAML_NODES = 100_000
+#: Deepest nesting of YAML collections (a scenario needs 5; PyYAML's composer recurses once per level).
+MAX_YAML_DEPTH = 64
 
 Cell = tuple[int, int]
 
@@ -450,46 +452,78 @@ class Scenario(StrictModel):
 
 #: (section, key, default) of keys added after the first policies were shipped (see Scenario.digest)
 _LATE_KEYS = (("training", "imitation", None), ("observation", "guidance_planner", "guided"))
+class _NestingTooDeep(Exception):
+    """Raised inside the composer when collections nest deeper than the loader's ``max_depth``."""
 
 
 class _CountingLoader(yaml.SafeLoader):
-    """SafeLoader that refuses documents whose alias expansion exceeds a node budget."""
+    """SafeLoader that refuses documents nested too deep or whose alias expansion exceeds a node budget."""
+
+    max_depth = MAX_YAML_DEPTH
+    _depth = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        # counted here, before PyYAML recurses: 900 levels would otherwise end in a RecursionError
+        self._depth += 1
+        try:
+            if self._depth > self.max_depth:
+                raise _NestingTooDeep(self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
 
-def _expanded_size(node: yaml.Node, memo: dict[int, int], limit: int) -> int:
+def _expanded_size(node: yaml.Node, memo: dict[int, int], limit: int, depth: int = 0) -> int:
     key = id(node)
     if key in memo:
         return memo[key]
+    if depth > MAX_YAML_DEPTH:  # aliases of aliases can nest deeper than the text does
+        return limit + 1
     memo[key] = limit + 1  # a cycle counts as over the limit
     size = 1
     if isinstance(node, yaml.SequenceNode):
         for child in node.value:
-            size += _expanded_size(child, memo, limit)
+            size += _expanded_size(child, memo, limit, depth + 1)
             if size > limit:
                 break
     elif isinstance(node, yaml.MappingNode):
         for k, v in node.value:
-            size += _expanded_size(k, memo, limit) + _expanded_size(v, memo, limit)
+            size += _expanded_size(k, memo, limit, depth + 1) + _expanded_size(v, memo, limit, depth + 1)
             if size > limit:
                 break
     memo[key] = size
     return size
 
 
-def safe_load_yaml(text: str, where: str, max_nodes: int = MAX_YAML_NODES) -> Any:
-    """``yaml.safe_load`` with the alias expansion bounded to ``max_nodes`` nodes."""
+def safe_load_yaml(
+    text: str, where: str, max_nodes: int = MAX_YAML_NODES, max_depth: int = MAX_YAML_DEPTH
+) -> Any:
+    """``yaml.safe_load`` with nesting bounded to ``max_depth`` levels and alias expansion to ``max_nodes``.
+
+    Raises:
+        ScenarioError: not YAML.
+        LimitExceededError: nested deeper than ``max_depth``, or expanding to more than ``max_nodes`` nodes.
+    """
     try:
         loader = _CountingLoader(text)
+        loader.max_depth = max_depth
         try:
             node = loader.get_single_node()
             if node is None:
                 return None
             if _expanded_size(node, {}, max_nodes) > max_nodes:
                 raise LimitExceededError(
-                    f"{where}: YAML expands to more than {max_nodes:,} nodes (alias bomb?); "
-                    "raise the limit with max_yaml_nodes= if this is intended"
+                    f"{where}: YAML expands to more than {max_nodes:,} nodes or nests aliases more than "
+                    f"{MAX_YAML_DEPTH} deep (alias bomb?); raise the limit with max_yaml_nodes= if this "
+                    "is intended"
                 )
             return loader.construct_document(node)
+        except _NestingTooDeep as exc:
+            mark = exc.args[0]
+            raise LimitExceededError(
+                f"{where}: YAML nested more than {max_depth} levels deep (line {mark.line + 1}); "
+                f"the limit is {max_depth} levels (scenarios need about 5)"
+            ) from None
         finally:
             loader.dispose()
     except yaml.YAMLError as exc:
@@ -525,7 +559,42 @@ def scenario_from_dict(data: Any, where: str = "scenario", base_dir: Path | None
         raise ScenarioError(_format_validation(exc, where)) from None
     if base_dir is not None:
         scenario._base_dir = base_dir
+    _check_seeds(scenario, where)
+    _check_input_paths(scenario, where)
     return scenario
+
+
+def _check_seeds(scenario: Scenario, where: str) -> None:
+    """numpy's ``default_rng`` refuses negative seeds: say so at load time, naming the key."""
+    for key, value in (("training.seed", scenario.training.seed), ("evaluation.seed", scenario.evaluation.seed)):
+        if value < 0:
+            raise ScenarioError(f"{where}: {key}: must be 0 or more (got {value})")
+
+
+def input_paths(scenario: Scenario) -> list[tuple[str, Path]]:
+    """Every file the scenario reads, as ``(key path, resolved path)``: field, no-fly and shadow polygons."""
+    f = scenario.field
+    out: list[tuple[str, Path]] = []
+    if f.path is not None:
+        out.append(("field.path", scenario.resolve(f.path)))
+    out += [(f"field.no_fly.{i}", scenario.resolve(p)) for i, p in enumerate(f.no_fly)]
+    out += [(f"clouds.polygons.{i}", scenario.resolve(p)) for i, p in enumerate(scenario.clouds.polygons)]
+    for j, stage in enumerate(scenario.training.curriculum):
+        out += [
+            (f"training.curriculum.{j}.clouds.polygons.{i}", scenario.resolve(p))
+            for i, p in enumerate(stage.clouds.polygons)
+        ]
+    return out
+
+
+def _check_input_paths(scenario: Scenario, where: str) -> None:
+    """Refuse FIFOs, devices and sockets among the scenario's input files (opening one would hang)."""
+    from farmcover.field.limits import special_file_kind
+
+    for key, path in input_paths(scenario):
+        kind = special_file_kind(path)
+        if kind is not None:
+            raise ScenarioError(f"{where}: {key}: {path} is {kind}, not a regular file")
 
 
 def load_scenario(
@@ -537,7 +606,12 @@ def load_scenario(
         ScenarioError: the file is missing, not YAML, or fails validation (message names the key).
         LimitExceededError: the file is larger than ``max_bytes`` or its aliases expand too far.
     """
+    from farmcover.field.limits import special_file_kind
+
     p = Path(path)
+    kind = special_file_kind(p)
+    if kind is not None:
+        raise ScenarioError(f"{p}: the scenario file is {kind}, not a regular file")
     if not p.is_file():
         raise ScenarioError(f"{p}: scenario file not found")
     size = p.stat().st_size

@@ -87,3 +87,63 @@ def test_paths_resolve_against_scenario_folder(scenarios_dir: Path) -> None:
     sc = load_scenario(scenarios_dir / "two_drones.yaml")
     assert sc.resolve(sc.field.path or "").is_file()
     assert len(sc.digest()) == 64
+
+
+def test_yaml_nested_900_deep_is_refused_with_the_limit(tmp_path: Path) -> None:
+    # 1.8 KB that used to end in a RecursionError traceback inside PyYAML's composer
+    p = write(tmp_path, "[" * 900 + "]" * 900 + "\n")
+    assert p.stat().st_size == 1801
+    with pytest.raises(LimitExceededError, match=r"s\.yaml: YAML nested more than 64 levels deep \(line 1\)"):
+        load_scenario(p)
+    block = "field:\n" + "".join("  " * i + "- \n" for i in range(1, 100))
+    with pytest.raises(LimitExceededError, match=r"the limit is 64 levels"):
+        load_scenario(write(tmp_path, block, "block.yaml"))
+
+
+def test_yaml_nesting_within_the_limit_still_loads(tmp_path: Path) -> None:
+    from farmcover.config import MAX_YAML_DEPTH, safe_load_yaml
+
+    deep = "[" * MAX_YAML_DEPTH + "]" * MAX_YAML_DEPTH
+    assert safe_load_yaml(deep, "x") is not None
+    with pytest.raises(LimitExceededError):
+        safe_load_yaml("[" + deep + "]", "x")
+
+
+@pytest.mark.parametrize("key", ["training.seed", "evaluation.seed"])
+def test_negative_seed_is_refused_naming_the_key(tmp_path: Path, key: str) -> None:
+    section, name = key.split(".")
+    p = write(tmp_path, f"field: {{grid: {{rows: 2, cols: 2}}}}\n{section}: {{{name}: -3}}\n")
+    with pytest.raises(ScenarioError, match=rf"s\.yaml: {section}\.seed: must be 0 or more \(got -3\)"):
+        load_scenario(p)
+
+
+@pytest.mark.parametrize(
+    ("key", "yaml_text"),
+    [
+        ("field.path", "field: {path: pipe.geojson}\n"),
+        ("field.no_fly.0", "field: {path: ok.wkt, no_fly: [pipe.geojson]}\n"),
+        ("clouds.polygons.0", "field: {path: ok.wkt}\nclouds: {model: static, polygons: [pipe.geojson]}\n"),
+    ],
+)
+def test_fifo_input_file_is_refused_before_opening(tmp_path: Path, key: str, yaml_text: str) -> None:
+    import os
+
+    os.mkfifo(tmp_path / "pipe.geojson")  # opening it would block until something writes to it
+    (tmp_path / "ok.wkt").write_text(
+        "SRID=32632;POLYGON ((500000 5760000, 500100 5760000, 500100 5760100, 500000 5760000))"
+    )
+    p = write(tmp_path, yaml_text)
+    with pytest.raises(
+        ScenarioError, match=rf"s\.yaml: {key}: .*pipe\.geojson is a FIFO \(named pipe\), not a regular file"
+    ):
+        load_scenario(p)
+
+
+def test_fifo_scenario_file_is_refused(tmp_path: Path) -> None:
+    import os
+
+    os.mkfifo(tmp_path / "s.yaml")
+    with pytest.raises(
+        ScenarioError, match=r"s\.yaml: the scenario file is a FIFO \(named pipe\), not a regular file"
+    ):
+        load_scenario(tmp_path / "s.yaml")
