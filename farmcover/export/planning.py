@@ -15,6 +15,8 @@ field), so missions and simulated episodes agree.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from farmcover.config import CloudsSection, Scenario
-from farmcover.errors import ExportError, PlanningError
+from farmcover.errors import ExportError, PlanningError, ScenarioError
 from farmcover.export.writer import MissionSet, build_missions
 from farmcover.field.grid import FieldGrid
 from farmcover.flight.config import FlightSection
@@ -157,21 +159,35 @@ def plan_missions(
             "give the inline grid an 'origin_lonlat' [lon, lat] or use a field file"
         )
     flight = scenario.fleet.flight or FlightSection()
-    check_battery(launch_distance_m(scenario, grid), scenario.altitude_m, scenario.fleet.speed_mps, flight)
+    with _in_scenario(scenario):
+        check_battery(
+            launch_distance_m(scenario, grid), scenario.altitude_m, scenario.fleet.speed_mps, flight
+        )
     planned = plan_paths(scenario, grid, planner, seed)
-    missions = build_missions(
-        grid,
-        planned.paths,
-        altitude_m=scenario.altitude_m,
-        speed_mps=scenario.fleet.speed_mps,
-        name=scenario.display_name,
-        planner=planner,
-        regions=planned.regions,
-        altitude_step_m=altitude_step_m,
-        flight=flight,
-        photo_interval_m=photo_interval_m,
-    )
+    with _in_scenario(scenario):
+        missions = build_missions(
+            grid,
+            planned.paths,
+            altitude_m=scenario.altitude_m,
+            speed_mps=scenario.fleet.speed_mps,
+            name=scenario.display_name,
+            planner=planner,
+            regions=planned.regions,
+            altitude_step_m=altitude_step_m,
+            flight=flight,
+            photo_interval_m=photo_interval_m,
+        )
     return missions, planned
+
+
+@contextlib.contextmanager
+def _in_scenario(scenario: Scenario) -> Iterator[None]:
+    """Prefix a flight-model error with the scenario file, as scenario validation errors are."""
+    try:
+        yield
+    except ScenarioError as exc:
+        where = str(scenario.source) if scenario.source is not None else scenario.display_name
+        raise ScenarioError(f"{where}: {exc}") from None
 
 
 def launch_distance_m(scenario: Scenario, grid: FieldGrid) -> float:

@@ -66,10 +66,10 @@ def test_table_names_the_columns(tmp_path: Path, capsys, monkeypatch: pytest.Mon
     [
         (
             "{battery_wh: 0.5}",
-            "error: fleet.flight.battery_wh: 0.5 Wh less the 20 % reserve leaves 0.40 Wh, less than the",
+            "fleet.flight.battery_wh: 0.5 Wh less the 20 % reserve leaves 0.40 Wh, less than the",
         ),
-        ("{wind_speed_mps: 7}", "error: fleet.flight.wind_speed_mps: 7 m/s of wind leaves no headway"),
-        ("{airframe: mavic3m, max_speed_mps: 5}", "error: fleet.speed_mps: 6 m/s exceeds the airframe's"),
+        ("{wind_speed_mps: 7}", "fleet.flight.wind_speed_mps: 7 m/s of wind leaves no headway"),
+        ("{airframe: mavic3m, max_speed_mps: 5}", "fleet.speed_mps: 6 m/s exceeds the airframe's"),
     ],
 )
 def test_impossible_flights_are_one_line_errors(tmp_path: Path, capsys, flight: str, message: str) -> None:
@@ -77,7 +77,7 @@ def test_impossible_flights_are_one_line_errors(tmp_path: Path, capsys, flight: 
     out = tmp_path / "never"
     assert main(["plan", str(sc), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith(message), err
+    assert len(err) == 1 and err[0].startswith(f"error: {sc}: ") and message in err[0], err
     assert not out.exists() or not any(out.iterdir())
 
 
