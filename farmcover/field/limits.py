@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import stat
 import zipfile
 import zlib
 from pathlib import Path, PurePosixPath
@@ -39,8 +40,43 @@ def limit(name: str) -> int:
     return value
 
 
+def special_file_kind(path: Path) -> str | None:
+    """What ``path`` is when it exists and is neither a regular file nor a folder (``"a FIFO"``), else None.
+
+    Opening a FIFO blocks until something writes to it, and a device can be read forever, so such paths
+    are refused before they are opened. Symbolic links are followed.
+    """
+    try:
+        mode = path.stat().st_mode
+    except OSError:
+        return None
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    for test, kind in (
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return kind
+    return "a special file"
+
+
+def check_regular_file(path: Path, what: str = "field file") -> None:
+    """Refuse a FIFO, device or socket before anything opens it.
+
+    Raises:
+        FieldImportError: naming the path and what it is.
+    """
+    kind = special_file_kind(path)
+    if kind is not None:
+        raise FieldImportError(f"{path}: the {what} is {kind}, not a regular file; refused before opening it")
+
+
 def check_file_size(path: Path) -> int:
-    """Size of ``path`` in bytes; refuses files over ``FARMCOVER_MAX_FIELD_MB``."""
+    """Size of ``path`` in bytes; refuses special files and files over ``FARMCOVER_MAX_FIELD_MB``."""
+    check_regular_file(path)
     size = path.stat().st_size
     max_mb = limit("FARMCOVER_MAX_FIELD_MB")
     if size > max_mb * 1_000_000:

@@ -26,7 +26,15 @@ from farmcover.field.project import (
 from farmcover.field.raster import CellRule, fraction_map, rasterize
 from farmcover.field.repair import Dropped, repair_polygonal
 
-__all__ = ["ProjectedField", "grid_from_file", "project_field", "rasterize", "read_field", "select_features"]
+__all__ = [
+    "ProjectedField",
+    "grid_from_field",
+    "grid_from_file",
+    "project_field",
+    "rasterize",
+    "read_field",
+    "select_features",
+]
 
 FeatureSelector = int | str | dict[str, Any] | None
 WGS84 = "EPSG:4326"
@@ -103,7 +111,10 @@ def read_field(
     Raises:
         FieldImportError: unreadable, no CRS, coordinates out of range, nothing polygonal, unrepairable.
     """
+    import shapely
+
     from farmcover.field.readers import read_source
+    from farmcover.field.readers.rings import check_finite
 
     p = Path(path)
     src = read_source(p, layer=layer)
@@ -137,6 +148,9 @@ def read_field(
     dropped: list[tuple[int, str, str]] = []
     for rf in chosen:
         label = f"{where}: feature {rf.name!r} (#{rf.index})"
+        if rf.geometry is not None:
+            # GDAL and GEOS keep NaN/inf vertices, and make_valid then drops them (and the area they span)
+            check_finite(shapely.get_coordinates(rf.geometry), label)
         try:
             geom, fixes, change = repair_polygonal(rf.geometry, label)
         except Dropped as exc:
@@ -220,10 +234,35 @@ def grid_from_file(
     of the outline (holes filled, same rule) that are not free: holes, and every cell that overlaps a no-fly
     polygon at all (no-fly zones are never entered, whatever the rule). ``grid.info`` holds the import report.
     """
+    field = read_field(path, feature=feature, layer=layer, assume_crs=assume_crs)
+    return grid_from_field(
+        field,
+        crs=crs,
+        cell_size_m=cell_size_m,
+        cell_rule=cell_rule,
+        min_fraction=min_fraction,
+        no_fly=no_fly,
+        max_cells=max_cells,
+    )
+
+
+def grid_from_field(
+    field: Field,
+    *,
+    proj: ProjectedField | None = None,
+    crs: str | None = None,
+    cell_size_m: float,
+    cell_rule: CellRule = "centre",
+    min_fraction: float = 0.5,
+    no_fly: Sequence[str | Path] = (),
+    max_cells: int = 4_000_000,
+) -> FieldGrid:
+    """Rasterise a field already read (see :func:`grid_from_file`); ``proj`` reuses a projection made."""
     import shapely
 
-    field = read_field(path, feature=feature, layer=layer, assume_crs=assume_crs)
-    proj = project_field(field, crs=crs)
+    path = field.source
+    if proj is None:
+        proj = project_field(field, crs=crs)
     geom_m = proj.geometry_m
     label = str(path)
     try:

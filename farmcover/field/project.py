@@ -87,21 +87,53 @@ def check_geographic_range(geom: Any, crs: Any, label: str) -> None:
 
 def geodesic_area_m2(geom_wgs84: Any) -> float:
     """Area on the WGS84 ellipsoid of a lon/lat geometry, m² (holes subtracted)."""
+    area, _ = _wgs84_geod().geometry_area_perimeter(geom_wgs84)
+    return abs(float(area))
+
+
+@lru_cache(maxsize=1)
+def _wgs84_geod() -> Any:
     from pyproj import Geod
 
-    area, _ = Geod(ellps="WGS84").geometry_area_perimeter(geom_wgs84)
-    return abs(float(area))
+    return Geod(ellps="WGS84")
 
 
 def choose_crs(geom_wgs84: Any, crs: str | None) -> tuple[Any, int | None]:
     """The metric CRS to work in: ``crs`` when given (must be projected), else the centroid's UTM zone."""
-    import shapely
-
     if crs is not None:
         out = parse_crs(crs, "--crs")
         if not out.is_projected:
             raise FieldImportError(f"--crs {crs}: not a projected (metric) coordinate system")
         return out, None
-    c = shapely.centroid(geom_wgs84)
-    epsg = utm_epsg(float(c.x), float(c.y))
+    lon, lat = centroid_lonlat(geom_wgs84)
+    epsg = utm_epsg(lon, lat)
     return parse_crs(f"EPSG:{epsg}"), epsg
+
+
+def centroid_lonlat(geom_wgs84: Any) -> tuple[float, float]:
+    """Centroid of a lon/lat geometry, with longitudes unwrapped across the antimeridian.
+
+    A field with vertices at 179.9° and −179.9° is 0.2° wide, not 359.8°: when adding 360° to the
+    negative longitudes narrows the extent, the centroid is taken there and wrapped back to [−180, 180).
+
+    >>> import shapely
+    >>> ring = [(179.9, -17.0), (-179.7, -17.0), (-179.7, -16.9), (179.9, -16.9)]
+    >>> [round(v, 6) for v in centroid_lonlat(shapely.Polygon(ring))]
+    [-179.9, -16.95]
+    """
+    import numpy as np
+    import shapely
+
+    xy = shapely.get_coordinates(geom_wgs84)
+    if len(xy) and (xy[:, 0] < 0).any():
+        x = xy[:, 0]
+        shifted = np.where(x < 0, x + 360.0, x)
+        if np.ptp(shifted) < np.ptp(x):
+            geom = shapely.transform(
+                geom_wgs84,
+                lambda a: np.column_stack([np.where(a[:, 0] < 0, a[:, 0] + 360.0, a[:, 0]), a[:, 1]]),
+            )
+            c = shapely.centroid(geom)
+            return (float(c.x) + 180.0) % 360.0 - 180.0, float(c.y)
+    c = shapely.centroid(geom_wgs84)
+    return float(c.x), float(c.y)

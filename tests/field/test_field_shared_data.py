@@ -66,20 +66,15 @@ def test_imports_with_reference_area(shared_data: Path, fid: str) -> None:
     total = sum(f.area_ha for f in field.features)
     ref = reference_ha(row)
     if fid == "gj-isoxmlpy-zones":
-        # The reference counts zone1's hole (wound like its shell) as area instead of subtracting it.
-        # Checked by hand instead: the three zones tile the 'border' feature, and the reference equals
-        # our sum plus twice the hole's area.
+        # zone1's hole is wound like its shell: still a hole. The three zones tile the 'border' feature.
         by = {f.name: f for f in field.features}
         zones = by["zone0"].area_ha + by["zone1"].area_ha + by["zone3"].area_ha
         assert zones == pytest.approx(by["border"].area_ha, rel=1e-3)
         z1 = by["zone1"].geometry_wgs84
         assert z1.exterior.is_ccw and not z1.interiors[0].is_ccw  # the hole wound like its shell, reoriented
         assert "1 hole(s) wound like their shell (re-oriented)" in by["zone1"].repairs
-        hole_ha = shapely.Polygon(z1.interiors[0]).area / z1.area * by["zone1"].area_ha
-        assert total + 2 * hole_ha == pytest.approx(ref, rel=0.005)
-    else:
-        # 0.5%, or half a unit in the reference's last printed digit (0.005 ha) for tiny fields
-        assert total == pytest.approx(ref, rel=0.005, abs=0.005), (fid, total, ref)
+    # 0.5%, or half a unit in the reference's last printed digit (0.005 ha) for tiny fields
+    assert total == pytest.approx(ref, rel=0.005, abs=0.005), (fid, total, ref)
     # each feature in the UTM zone of its own centroid (files such as iso-generated span continents)
     projected_sum = sum(shapely.area(project_one(field, f)) for f in field.features) / 1e4
     assert projected_sum == pytest.approx(total, rel=0.005)

@@ -6,7 +6,7 @@ import tempfile
 from pathlib import Path
 
 from farmcover.errors import FieldImportError
-from farmcover.field.limits import rmtree_quiet, safe_zip_members
+from farmcover.field.limits import check_regular_file, rmtree_quiet, safe_zip_members
 from farmcover.field.model import RawSource
 
 SUPPORTED = (
@@ -24,6 +24,7 @@ def read_source(path: Path, *, layer: str | None = None) -> RawSource:
 
     if not path.exists():
         raise FieldImportError(f"{path}: field file not found")
+    check_regular_file(path)
     if path.is_dir():
         if find_taskdata(path) is not None:
             return read_isoxml(path)

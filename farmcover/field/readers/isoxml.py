@@ -93,7 +93,7 @@ def _lsg_ring(lsg: Any, where: str, notes: list[str]) -> Any:
     pts = [
         (_float_attr(p, "D", where), _float_attr(p, "C", where)) for p in lsg if local_name(p.tag) == "PNT"
     ]  # D = longitude, C = latitude
-    ring, why = ring_array(pts)
+    ring, why = ring_array(pts, where)
     if ring is None:
         notes.append(f"dropped a {why}")
     return ring

@@ -68,7 +68,7 @@ def _ring(boundary: Any, where: str, notes: list[str]) -> np.ndarray | None:
     for lr in boundary.iter():
         if local_name(lr.tag) == "LinearRing":
             coords = _parse_coords(_text_of(lr, "coordinates") or "", where)
-            ring, why = ring_array(coords)
+            ring, why = ring_array(coords, where)
             if why == "closed":
                 notes.append("closed an unclosed ring")
             elif why is not None:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from farmcover.errors import FieldImportError
-from farmcover.field.limits import check_file_size
+from farmcover.field.limits import check_file_size, check_regular_file
 from farmcover.field.model import RawFeature, RawSource, feature_name
 
 
@@ -32,6 +32,10 @@ def _read_raw(path: Path, layer: str | None, encoding: str | None) -> tuple[Any,
             meta, _fids, geoms, fields = raw.read(path, layer=layer, encoding=encoding)
     except UnicodeDecodeError:
         raise
+    except pyogrio.errors.CRSError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "unknown"
+        where = "its .prj file" if path.suffix.lower() == ".shp" else "the file"
+        raise FieldImportError(f"{path}: the coordinate system in {where} cannot be read ({first})") from None
     except (DataSourceError, DataLayerError, pyogrio.errors.FieldError, pyogrio.errors.GeometryError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         first = first.split(";")[0].replace(f"'{path}' ", "").replace(str(path), "the file")
@@ -51,6 +55,9 @@ def _read_raw(path: Path, layer: str | None, encoding: str | None) -> tuple[Any,
 
 def _shapefile_checks(path: Path) -> None:
     size = check_file_size(path)
+    for ext in (".shx", ".dbf", ".prj", ".cpg"):  # GDAL opens these too: no FIFO may hide among them
+        for cand in (path.with_suffix(ext), path.with_suffix(ext.upper())):
+            check_regular_file(cand, f"Shapefile's {ext} file")
     with open(path, "rb") as fh:
         header = fh.read(100)
     if len(header) < 100:
@@ -119,6 +126,9 @@ def read_ogr(path: Path, *, fmt: str, layer: str | None = None) -> RawSource:
     notes.extend(n)
 
     crs = meta.get("crs") if declared_crs else None
+    if declared_crs and crs is None:
+        what = "its .prj file names" if fmt == "Shapefile" else "the file declares"
+        raise FieldImportError(f"{path}: {what} a coordinate system that cannot be read")
     columns: dict[str, Any] = meta["_columns"]
     features: list[RawFeature] = []
     for i, wkb in enumerate(geoms):
@@ -127,18 +137,26 @@ def read_ogr(path: Path, *, fmt: str, layer: str | None = None) -> RawSource:
         fnotes: list[str] = []
         geom = None
         if wkb is not None:
-            try:
-                geom = shapely.from_wkb(wkb)
-            except shapely.errors.GEOSException:
-                geom = shapely.from_wkb(wkb, on_invalid="fix")
-                fnotes.append("closed an unclosed ring")
+            with np.errstate(invalid="ignore"):  # NaN vertices are refused with a message by read_field
+                try:
+                    geom = shapely.from_wkb(wkb)
+                except shapely.errors.GEOSException:
+                    geom = shapely.from_wkb(wkb, on_invalid="fix")
+                    fnotes.append("closed an unclosed ring")
         features.append(RawFeature(index=i, name=name, geometry=geom, properties=props, notes=fnotes))
     default = "EPSG:4326" if fmt == "GeoJSON" else None  # RFC 7946: GeoJSON is WGS84 unless it says otherwise
     return RawSource(path=path, format=fmt, features=features, crs=crs, notes=notes, default_crs=default)
 
 
 def _geojson_declares_crs(path: Path) -> bool:
-    """True unless the GeoJSON has no (legacy) ``crs`` member, in which case WGS84 is implied."""
+    """True unless the GeoJSON has no (legacy) ``crs`` member, in which case WGS84 is implied.
+
+    GDAL reads a ``crs`` member it does not know (``EPSG:99999999``) as WGS84 without a word, so the
+    member is parsed here too.
+
+    Raises:
+        FieldImportError: the member names a coordinate system that pyproj does not know.
+    """
     raw = path.read_bytes()
     if b'"crs"' not in raw:
         return False
@@ -146,7 +164,30 @@ def _geojson_declares_crs(path: Path) -> bool:
         data = json.loads(raw)
     except (ValueError, UnicodeDecodeError):
         return True
-    return isinstance(data, dict) and "crs" in data
+    if not isinstance(data, dict) or data.get("crs") is None:
+        return False
+    _check_crs_member(data["crs"], path)
+    return True
+
+
+def _check_crs_member(member: Any, path: Path) -> None:
+    """Refuse a GeoJSON 2008 ``crs`` member whose name or code pyproj cannot resolve."""
+    from farmcover.field.project import parse_crs
+
+    props = member.get("properties") if isinstance(member, dict) else None
+    kind = member.get("type") if isinstance(member, dict) else None
+    if not isinstance(props, dict):
+        raise FieldImportError(f"{path}: the 'crs' member {str(member)[:80]!r} is not a named CRS")
+    if kind == "name" and isinstance(props.get("name"), str):
+        text = props["name"]
+    elif kind == "EPSG" and isinstance(props.get("code"), int | str):
+        text = f"EPSG:{props['code']}"
+    else:
+        raise FieldImportError(
+            f"{path}: the 'crs' member of type {kind!r} is not supported (give {{'type': 'name', "
+            "'properties': {'name': 'EPSG:xxxx'}}, or drop it for WGS84)"
+        )
+    parse_crs(text, f"{path}: 'crs' member")
 
 
 def _plain(v: Any) -> Any:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
+
 from farmcover.errors import FieldImportError
 from farmcover.field.limits import read_bytes
 from farmcover.field.model import RawFeature, RawSource
@@ -38,11 +40,13 @@ def read_wkt(path: Path) -> RawSource:
             chunk = chunk[m.end() :]
         notes: list[str] = []
         try:
-            geom = shapely.from_wkt(chunk)
+            with np.errstate(invalid="ignore"):  # NaN vertices are refused with a message by read_field
+                geom = shapely.from_wkt(chunk)
         except shapely.errors.GEOSException as exc:
             if "closed" not in str(exc):
                 raise FieldImportError(f"{path}: line {i + 1}: not valid WKT ({exc})") from None
-            geom = shapely.from_wkt(chunk, on_invalid="fix")
+            with np.errstate(invalid="ignore"):
+                geom = shapely.from_wkt(chunk, on_invalid="fix")
             notes.append("closed an unclosed ring")
         features.append(RawFeature(index=i, name=f"feature {i}", geometry=geom, notes=notes))
     if not features:
