@@ -31,14 +31,22 @@ def info(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
     png: Path | None = typer.Option(None, "--png", help="Draw the field, holes and grid to this PNG."),
 ) -> None:
-    """Features with names and areas, CRS in and out, UTM zone, cells at the cell size, repairs made."""
-    from farmcover.field.pipeline import grid_from_file, parse_feature_option
+    """Features with names and areas, CRS in and out, UTM zone, cells at the cell size, repairs made.
+
+    Every readable file is described; when its features do not fit one grid at the cell size, the grid
+    part says why and which cell size would fit (select one feature with --feature to rasterise it).
+    """
+    from farmcover.atomic import check_writable
+    from farmcover.field.describe import describe_file
+    from farmcover.field.pipeline import parse_feature_option
 
     if cell_rule not in ("centre", "fraction"):
         raise FarmcoverError(f"--cell-rule {cell_rule!r}: use 'centre' or 'fraction'")
     if not 0 < min_fraction <= 1:
         raise FarmcoverError(f"--min-fraction {min_fraction}: must be in (0, 1]")
-    grid = grid_from_file(
+    if png is not None:
+        check_writable(png, "--png file")
+    described = describe_file(
         file,
         feature=parse_feature_option(feature),
         layer=layer,
@@ -49,67 +57,64 @@ def info(
         min_fraction=min_fraction,
         max_cells=max_cells,
     )
-    i = grid.info
-    summary: dict[str, Any] = {
-        "source": i["source"],
-        "format": i["format"],
-        "features": i["features"],
-        "dropped": i["dropped"],
-        "total_area_ha": i["area_ha"],
-        "sum_area_ha": round(sum(f["area_ha"] for f in i["features"]), 4),
-        "area_projected_ha": i["area_projected_ha"],
-        "crs_in": i["crs_in"],
-        "crs": i["crs_out"],
-        "utm_epsg": i["utm_epsg"],
-        "cells": i["free_cells"],
-        "grid": {
-            "rows": i["rows"],
-            "cols": i["cols"],
-            "cell_size_m": cell_size,
-            "cell_rule": cell_rule,
-            "free": i["free_cells"],
-            "blocked": i["blocked_cells"],
-            "x0_m": grid.x0_m,
-            "y0_m": grid.y0_m,
-        },
-        "repairs": i["repairs"],
-        "area_change_pct": i["area_change_pct"],
-        "notes": i["notes"],
-    }
+    summary = described.summary
     if png is not None:
+        if described.grid is None:
+            fit = summary["no_grid"]["fits_cell_size_m"]
+            raise FarmcoverError(
+                f"--png {png}: {summary['no_grid']['reason']}; draw it with --cell-size {fit:g} "
+                "or one feature with --feature"
+            )
         from farmcover.field.plot import save_field_png
 
-        save_field_png(grid, png)
+        save_field_png(described.grid, png)
         summary["png"] = str(png)
     if as_json:
         typer.echo(json.dumps(summary))
         return
-    typer.echo(f"{file}: {i['format']}, {len(i['features'])} feature(s)")
+    _print_text(file, summary, cell_size, cell_rule)
+
+
+def _print_text(file: Path, i: dict[str, Any], cell_size: float, cell_rule: str) -> None:
+    from farmcover.cli.terminal import plain
+
+    typer.echo(f"{plain(file)}: {i['format']}, {len(i['features'])} feature(s)")
     for f in i["features"]:
-        typer.echo(f"  #{f['index']:<4d} {f['name'][:40]:40s} {f['area_ha']:12.4f} ha")
+        typer.echo(f"  #{f['index']:<4d} {plain(f['name'])[:40]:40s} {f['area_ha']:12.4f} ha")
         for r in f["repairs"]:
-            typer.echo(f"         repaired: {r}")
+            typer.echo(f"         repaired: {plain(r)}")
     for d in i["dropped"]:
-        typer.echo(f"  #{d['index']:<4d} {d['name'][:40]:40s} dropped: {d['why']}")
+        typer.echo(f"  #{d['index']:<4d} {plain(d['name'])[:40]:40s} dropped: {plain(d['why'])}")
     zone = ""
     if i["utm_epsg"]:
         e = int(i["utm_epsg"])
         zone = f" (UTM zone {e % 100}{'N' if e < 32700 else 'S'})"
     typer.echo(
-        f"  total area     {i['area_ha']:.4f} ha (geodesic), {i['area_projected_ha']:.4f} ha projected"
+        f"  total area     {i['total_area_ha']:.4f} ha (geodesic, overlaps merged), "
+        f"{i['area_projected_ha']:.4f} ha projected"
     )
+    if len(i["features"]) > 1:
+        typer.echo(f"  sum of areas   {i['sum_area_ha']:.4f} ha")
     typer.echo(f"  crs in         {i['crs_in']}")
-    typer.echo(f"  crs out        {i['crs_out']}{zone}")
-    typer.echo(
-        f"  cells          {i['rows']}×{i['cols']} of {cell_size:g} m ({cell_rule}): "
-        f"{i['free_cells']} to cover, {i['blocked_cells']} blocked"
-    )
+    typer.echo(f"  crs out        {i['crs']}{zone}")
+    g = i["grid"]
+    if g is None:
+        ng = i["no_grid"]
+        typer.echo(
+            f"  cells          no grid: {ng['reason']}; cells of {ng['fits_cell_size_m']:g} m would fit "
+            "(--cell-size), or select one feature with --feature"
+        )
+    else:
+        typer.echo(
+            f"  cells          {g['rows']}×{g['cols']} of {cell_size:g} m ({cell_rule}): "
+            f"{g['free']} to cover, {g['blocked']} blocked"
+        )
     if i["area_change_pct"] > 0.1:
         typer.echo(f"  repair changed the area by up to {i['area_change_pct']:.2f}%")
     for n in i["notes"]:
-        typer.echo(f"  note: {n}")
-    if png is not None:
-        typer.echo(f"  wrote {png}")
+        typer.echo(f"  note: {plain(n)}")
+    if "png" in i:
+        typer.echo(f"  wrote {plain(i['png'])}")
 
 
 def register(app: typer.Typer) -> None:

@@ -49,17 +49,41 @@ def check_size(
     w, h = maxx - minx, maxy - miny
     if not (math.isfinite(w) and math.isfinite(h)):
         raise LimitExceededError(f"{label}: the field's extent is not finite")
-    need = math.ceil(max(h, cell_size_m) / cell_size_m - 1e-9) * math.ceil(
-        max(w, cell_size_m) / cell_size_m - 1e-9
-    )
+    need = cells_needed(bounds, cell_size_m)
     if need > max_cells:
-        fit = math.sqrt(max(w, 1e-9) * max(h, 1e-9) / max_cells)
+        fit = fitting_cell_size(bounds, max_cells)
         raise LimitExceededError(
             f"{label}: {w:,.0f} m × {h:,.0f} m at {cell_size_m:g} m cells needs {need:,} cells, more than "
             f"the limit of {max_cells:,}; use cells of at least {fit:.3g} m, or raise field.max_cells in the "
             "scenario (--max-cells for 'farmcover field info')"
         )
     return grid_shape(bounds, cell_size_m)
+
+
+def cells_needed(bounds: tuple[float, float, float, float], cell_size_m: float) -> int:
+    """Cells of the grid covering ``bounds`` at ``cell_size_m`` (computed without allocating anything)."""
+    minx, miny, maxx, maxy = bounds
+    w, h = maxx - minx, maxy - miny
+    rows = math.ceil(max(h, cell_size_m) / cell_size_m - 1e-9)
+    cols = math.ceil(max(w, cell_size_m) / cell_size_m - 1e-9)
+    return rows * cols
+
+
+def fitting_cell_size(bounds: tuple[float, float, float, float], max_cells: int) -> float:
+    """The smallest cell size (3 significant digits, rounded up) whose grid over ``bounds`` fits max_cells.
+
+    >>> fitting_cell_size((0.0, 0.0, 1000.0, 1000.0), 100)
+    100.0
+    """
+    minx, miny, maxx, maxy = bounds
+    size = math.sqrt(max(maxx - minx, 1e-9) * max(maxy - miny, 1e-9) / max_cells)
+    for _ in range(200):  # ceil() can leave a few cells over: grow by 0.5% until it fits
+        digits = 2 - math.floor(math.log10(size))
+        rounded = math.ceil(size * 10**digits - 1e-9) / 10**digits
+        if cells_needed(bounds, rounded) <= max_cells:
+            return rounded
+        size = rounded * 1.005
+    return rounded
 
 
 def _edges(geom: Any) -> NDArray[np.float64]:

@@ -163,13 +163,25 @@ def test_huge_grid_is_refused_instantly(tmp_path: Path, run_cli) -> None:
         "SRID=32632;POLYGON ((500000 5700000, 510000 5700000, 510000 5710000, "
         "500000 5710000, 500000 5700000))"
     )
+    import json
+
+    import pytest
+
+    from farmcover.errors import LimitExceededError
+    from farmcover.field.pipeline import grid_from_file
+
     t = time.perf_counter()
-    line = assert_one_line_error(
-        run_cli("field", "info", p, "--cell-size", "0.01"), "field.max_cells", "cells"
-    )
-    assert time.perf_counter() - t < 2.0  # includes reading the file; nothing is allocated
-    need = int(line.split(" needs ")[1].split(" cells")[0].replace(",", ""))
+    with pytest.raises(LimitExceededError, match=r"field\.max_cells") as exc:
+        grid_from_file(p, cell_size_m=0.01)
+    need = int(str(exc.value).split(" needs ")[1].split(" cells")[0].replace(",", ""))
     assert need == 1_000_000 * 1_000_000  # (10 km / 1 cm)²
+    # field info describes the file instead, with no grid
+    code, out, err = run_cli("field", "info", p, "--cell-size", "0.01", "--json")
+    assert code == 0, err
+    obj = json.loads(out)
+    assert obj["grid"] is None and obj["no_grid"]["cells_needed"] == need
+    assert obj["no_grid"]["fits_cell_size_m"] == 5.0  # sqrt(1e8 m² / 4e6 cells)
+    assert time.perf_counter() - t < 4.0  # includes reading the file twice; nothing is allocated
 
 
 def test_unknown_extension(tmp_path: Path, run_cli) -> None:
@@ -222,6 +234,21 @@ def test_grid_over_many_features_suggests_selecting_one(tmp_path: Path, run_cli)
     far = square_lonlat(100.0, lon0=LON0 + 0.5)  # about 34 km east
     fc = {"type": "FeatureCollection", "features": [feature([square_lonlat()], "a"), feature([far], "b")]}
     p = write_geojson(tmp_path / "two.geojson", fc)
-    assert_one_line_error(run_cli("field", "info", p, "--cell-size", "1"), "select one with --feature")
-    code, _, _ = run_cli("field", "info", p, "--cell-size", "1", "--feature", "b")
+    import json
+
+    import pytest
+
+    from farmcover.errors import LimitExceededError
+    from farmcover.field.pipeline import grid_from_file
+
+    with pytest.raises(LimitExceededError, match="select one with --feature"):
+        grid_from_file(p, cell_size_m=1.0)
+    # field info describes both features and says why there is no grid
+    code, out, err = run_cli("field", "info", p, "--cell-size", "1", "--json")
+    assert code == 0, err
+    obj = json.loads(out)
+    assert [f["name"] for f in obj["features"]] == ["a", "b"] and obj["grid"] is None
+    assert obj["no_grid"]["reason"].startswith("all 2 features span ")
+    code, out, _ = run_cli("field", "info", p, "--cell-size", "1", "--feature", "b", "--json")
     assert code == 0
+    assert json.loads(out)["grid"]["free"] > 9_000  # 100 m × 100 m at 1 m cells
