@@ -4,6 +4,8 @@
   then STC per region (:func:`farmcover.planners.partition_stc_paths`), on the shadow-free field: the plan a
   drone flies when the shadows are unknown in advance.
 * ``stc`` with one drone: :func:`farmcover.planners.stc_path` from the start cell, shadow-free.
+* ``survey``: lawnmower transects (:func:`farmcover.planners.survey.survey_paths`), blind to shadows, as
+  a ground station's survey is flown.
 * any other planner (``frontier``, ``stc-replan``, ...): the trajectory of each drone in one episode of the
   scenario (its clouds included) on the given seed, recorded step by step from the simulator. Steps where
   a drone waits (a shadow ahead, another drone in the way) become holds; waits after the drone's last move
@@ -31,7 +33,7 @@ from farmcover.flight.config import FlightSection
 from farmcover.flight.kinematics import check_battery
 
 #: planners exported as a static, shadow-free plan (no simulation)
-STATIC_PLANNERS = ("partition-stc", "stc")
+STATIC_PLANNERS = ("partition-stc", "stc", "survey")
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,6 +117,11 @@ def plan_paths(
             f"--planner: unknown planner {planner!r}; choose one of: {', '.join(PLANNER_NAMES)}"
         )
     k = scenario.fleet.count
+    if planner == "survey":
+        from farmcover.planners.survey import survey_paths
+
+        paths = [np.asarray(p, dtype=np.int64) for p in survey_paths(grid.free, start_cells(scenario, grid))]
+        return PlannedPaths(paths, None, planner, "static", _static_coverage(grid, paths))
     if planner == "partition-stc" or (planner == "stc" and k == 1):
         from farmcover.planners import balanced_partition, partition_stc_paths, stc_path
 

@@ -25,6 +25,7 @@ _REGISTRY: dict[str, tuple[str, str]] = {
     "frontier-regions": ("farmcover.planners.frontier", "RegionFrontierPlanner"),
     "frontier-rollout": ("farmcover.planners.lookahead", "LookaheadPlanner"),
     "guided": ("farmcover.planners.guided", "GuidedPlanner"),
+    "survey": ("farmcover.planners.survey", "SurveyPlanner"),
 }
 PLANNER_NAMES: tuple[str, ...] = tuple(_REGISTRY)
 

@@ -92,3 +92,19 @@ def test_battery_limit_counts_the_flight_from_the_launch_point(tmp_path: Path, c
     err = capsys.readouterr().err.strip()
     assert "fly to the nearest field cell" in err and " m away and back" in err
     assert "fleet.flight.battery_wh: 4 Wh" in err
+
+
+def test_survey_missions_turn_less_than_partition_stc(tmp_path: Path, capsys) -> None:
+    sc = _write(tmp_path, SCENARIO)
+    turns = {}
+    for planner in ("partition-stc", "survey"):
+        out = tmp_path / planner
+        assert (
+            main(["plan", str(sc), "--out", str(out), "--planner", planner, "--format", "csv", "--json"]) == 0
+        )
+        summary = json.loads(capsys.readouterr().out)
+        assert summary["mode"] == "static" and summary["coverage"] == 1.0
+        turns[planner] = sum(r["turns"] for r in summary["drones"])
+    # 6 × 8 cells, two drones: three 8-cell lines each, two turnarounds of two turns each
+    assert turns["survey"] == 2 * 2 * 2
+    assert turns["survey"] < turns["partition-stc"]
