@@ -128,10 +128,72 @@ def load_policy(
         _, params, _ = load_from_zip_file(str(p), device="cpu", load_data=False)
         if "policy" not in params:
             raise KeyError("no policy tensors")
+    except Exception as exc:
+        raise ModelLoadError(f"{p}: refused ({type(exc).__name__}: {_first_line(exc)})") from None
+    mismatch = _state_mismatch(model.policy.state_dict(), params["policy"])
+    if mismatch:
+        raise ModelLoadError(
+            f"{p}: does not fit this scenario's network: {mismatch}{_trained_for(p, scenario)}"
+        )
+    try:
         model.policy.load_state_dict(params["policy"], strict=True)  # type: ignore[arg-type]
     except Exception as exc:
         raise ModelLoadError(f"{p}: refused ({type(exc).__name__}: {_first_line(exc)})") from None
     return model
+
+
+def _state_mismatch(expected: dict[str, Any], found: dict[str, Any]) -> str:
+    """The first layers whose tensors differ in name or shape, as text ('' when they all match).
+
+    The first linear layer's input width is the observation size, so its mismatch says the model was
+    trained on other observations; later layers say the network (``training.net_arch``) differs.
+    """
+    parts: list[str] = []
+    for key, tensor in expected.items():
+        if key not in found:
+            parts.append(f"layer {key} is missing from the file")
+        elif tuple(found[key].shape) != tuple(tensor.shape):
+            parts.append(
+                f"layer {key} has shape {tuple(found[key].shape)} in the file, the scenario needs "
+                f"{tuple(tensor.shape)}"
+            )
+    extra = [k for k in found if k not in expected]
+    if extra:
+        parts.append(f"the file has layer(s) the scenario's network lacks ({', '.join(extra[:3])})")
+    if not parts:
+        return ""
+    more = f" (and {len(parts) - 3} more)" if len(parts) > 3 else ""
+    return "; ".join(parts[:3]) + more
+
+
+def _trained_for(path: Path, scenario: Scenario) -> str:
+    """'; trained for <scenario> (digest …)' from the run.json or MODEL_CARD.md beside the model, if any."""
+    import json
+    import re
+
+    for folder in (path.parent, path.parent.parent):
+        run_json = folder / "run.json"
+        card = folder / "MODEL_CARD.md"
+        try:
+            if run_json.is_file() and run_json.stat().st_size < 1_000_000:
+                info = json.loads(run_json.read_text(encoding="utf-8"))
+                name, digest = info.get("scenario"), str(info.get("scenario_digest") or "")
+            elif card.is_file() and card.stat().st_size < 1_000_000:
+                text = card.read_text(encoding="utf-8")
+                m_name = re.search(r"^\| scenario \| `([^`]+)` \|", text, re.M)
+                m_digest = re.search(r"^\| scenario digest \(SHA-256\) \| `([0-9a-f]+)` \|", text, re.M)
+                name = m_name.group(1) if m_name else None
+                digest = m_digest.group(1) if m_digest else ""
+            else:
+                continue
+        except (OSError, ValueError):
+            continue
+        if name is None and not digest:
+            continue
+        here = scenario.digest()
+        same = " (this scenario's digest too)" if digest == here else f", this scenario's is {here[:12]}"
+        return f"; it was trained for {name or 'an unnamed scenario'} (digest {digest[:12]}{same})"
+    return "; no run.json or MODEL_CARD.md beside it says which scenario it was trained for"
 
 
 def _first_line(exc: BaseException) -> str:

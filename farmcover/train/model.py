@@ -55,6 +55,26 @@ def allowed_ppo_keys() -> list[str]:
     return sorted(n for n in names if n != "self" and n not in RESERVED_PPO_KEYS)
 
 
+#: widest hidden layer and most hidden layers of ``training.net_arch``: [1e8, 1e8] asked for ~51 GB of
+#: weights; 4096 × 4096 float32 weights are 64 MB per layer, 16 such layers about 1 GB for policy and value
+MAX_LAYER_WIDTH = 4096
+MAX_LAYERS = 16
+
+
+def _check_net_arch(scenario: Scenario, where: str) -> None:
+    arch = list(scenario.training.net_arch)
+    if len(arch) > MAX_LAYERS:
+        raise ScenarioError(
+            f"{where}: training.net_arch: {len(arch)} layers, more than the limit of {MAX_LAYERS}"
+        )
+    for i, width in enumerate(arch):
+        if width > MAX_LAYER_WIDTH:
+            raise ScenarioError(
+                f"{where}: training.net_arch.{i}: {width:,} units, more than the limit of "
+                f"{MAX_LAYER_WIDTH:,} per hidden layer"
+            )
+
+
 def ppo_kwargs(scenario: Scenario) -> dict[str, Any]:
     """The validated PPO keyword arguments of ``scenario.training.ppo`` over :data:`DEFAULT_PPO`.
 
@@ -85,6 +105,7 @@ def ppo_kwargs(scenario: Scenario) -> dict[str, Any]:
     for key in ("learning_rate", "clip_range", "gamma", "gae_lambda", "ent_coef", "vf_coef", "max_grad_norm"):
         if key in kwargs and not isinstance(kwargs[key], int | float):
             raise ScenarioError(f"{where}: training.ppo.{key}: must be a number (got {kwargs[key]!r})")
+    _check_net_arch(scenario, where)
     rw = training_scenario(scenario).rewards
     if rw.guidance_shaping != 0.0 and "gamma" not in given:
         # potential-based shaping keeps optimal policies only with the learner's own discount (Ng et al. 1999)

@@ -136,6 +136,36 @@ def _read_json(path: Path) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------- train
 
 
+def check_training(scenario: Scenario, *, with_field: bool = False) -> None:
+    """The checks :func:`train` makes before it touches the run folder (``farmcover validate`` runs them too).
+
+    PPO keys and values, the network's size and the imitation teacher; with ``with_field`` also that every
+    curriculum stage gives observations of the same shape (builds one Sim per stage, trains nothing).
+
+    Raises:
+        ScenarioError: naming the key at fault.
+    """
+    ppo_kwargs(scenario)
+    _check_imitation(scenario)
+    stages = stages_of(scenario)
+    if with_field and len(stages) > 1:
+        _check_stage_spaces(scenario, stages)
+
+
+def _make_folder(folder: Path) -> None:
+    """Create ``folder`` (and its parents); a read-only place or a file in the way is a RunFolderError."""
+    from farmcover.atomic import check_writable
+
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunFolderError(f"{folder}: cannot create the run folder ({exc.strerror or exc})") from None
+    try:
+        check_writable(folder / "run.json", "run folder file")
+    except FarmcoverError as exc:
+        raise RunFolderError(str(exc)) from None
+
+
 def train(
     scenario: Scenario,
     out: str | Path,
@@ -171,8 +201,7 @@ def train(
     seed = tr.seed if seed is None else int(seed)
     vec_kind: VecKind = vec if vec is not None else tr.vec
     total = int(timesteps if timesteps is not None else (tr.quick_timesteps if quick else tr.timesteps))
-    ppo_kwargs(scenario)  # validate before touching the folder
-    _check_imitation(scenario)
+    check_training(scenario)  # validate before touching the folder
     run_dir = Path(out)
     ckpt_dir = run_dir / "checkpoints"
     run_json = run_dir / "run.json"
@@ -198,7 +227,7 @@ def train(
             raise RunFolderError(
                 f"{run_dir}: already holds a run; pass --resume to continue it or choose another --out"
             )
-        run_dir.mkdir(parents=True, exist_ok=True)
+        _make_folder(run_dir)
         info = {
             "scenario": str(scenario.source) if scenario.source is not None else None,
             "scenario_digest": digest,
@@ -213,7 +242,7 @@ def train(
             "starts": [],
         }
         write_atomic(run_dir / "scenario.yaml", yaml.safe_dump(resolved_scenario(scenario), sort_keys=False))
-    ckpt_dir.mkdir(parents=True, exist_ok=True)
+    _make_folder(ckpt_dir)
 
     stages = stages_of(scenario)
     if len(stages) > 1:

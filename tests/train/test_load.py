@@ -87,5 +87,45 @@ def test_not_a_model_and_wrong_shape_are_named(tiny, tmp_path: Path) -> None:
         load_policy(tiny, tmp_path / "nope.zip", obs_space=SPACE)
     model = build_ppo(tiny, spaces_env(tiny, gym.spaces.Box(0, 1, (7,), np.float32)), seed=0)
     model.save(tmp_path / "other.zip")
-    with pytest.raises(ModelLoadError, match=r"other\.zip: refused \(RuntimeError: Error\(s\) in loading"):
+    with pytest.raises(ModelLoadError, match=r"other\.zip: does not fit this scenario's network"):
         load_policy(tiny, tmp_path / "other.zip", obs_space=SPACE)
+
+
+def test_mismatch_names_the_layer_the_shapes_and_the_scenario_trained_for(tiny, tmp_path: Path) -> None:
+    # used to be "RuntimeError: Error(s) in loading state_dict" and nothing else
+    model = build_ppo(tiny, spaces_env(tiny, gym.spaces.Box(0, 1, (7,), np.float32)), seed=0)
+    run = tmp_path / "run"
+    run.mkdir()
+    model.save(run / "model.zip")
+    with pytest.raises(ModelLoadError) as exc:
+        load_policy(tiny, run / "model.zip", obs_space=SPACE)
+    msg = str(exc.value)
+    assert "no run.json or MODEL_CARD.md beside it says which scenario it was trained for" in msg
+    assert (
+        "layer mlp_extractor.policy_net.0.weight has shape (64, 7) in the file, the scenario needs (64, 52)"
+        in msg
+    )
+    (run / "run.json").write_text(
+        json.dumps({"scenario": "scenarios/other.yaml", "scenario_digest": "ab" * 32})
+    )
+    with pytest.raises(ModelLoadError) as exc:
+        load_policy(tiny, run / "model.zip", obs_space=SPACE)
+    assert str(exc.value).endswith(
+        "; it was trained for scenarios/other.yaml (digest abababababab, "
+        f"this scenario's is {tiny.digest()[:12]})"
+    )
+
+
+def test_mismatch_of_a_shipped_policy_names_its_model_card(scenarios_dir: Path) -> None:
+    from farmcover.config import load_scenario
+    from farmcover.train.load import observation_space
+
+    root = scenarios_dir.parent
+    sc = load_scenario(scenarios_dir / "study_6x6_moving.yaml")
+    with pytest.raises(ModelLoadError) as exc:
+        load_policy(sc, root / "policies" / "two_drones" / "model.zip", obs_space=observation_space(sc))
+    msg = str(exc.value)
+    assert (
+        "does not fit this scenario's network: layer " in msg and " in the file, the scenario needs " in msg
+    )
+    assert "it was trained for scenarios/two_drones.yaml (digest " in msg
