@@ -7,6 +7,7 @@ Each command lives in its own module and is registered here. User mistakes raise
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 import typer
 
@@ -37,6 +38,29 @@ def _root(
     """farmcover: multi-drone coverage of real fields under moving cloud shadows."""
 
 
+def _plain_flags_in_help() -> None:
+    """Show flags without a type in ``--help``.
+
+    typer 0.29's rich help prints ``<bool>`` after every flag (``--quick <bool>``), which reads as if the
+    flag took a value: ``--quick true`` then fails with "Got unexpected extra argument". Options that take
+    a value keep their type (``--seed <int>``).
+    """
+    from typer.core import TyperOption
+
+    original = TyperOption.display_type_rich
+    if getattr(original, "_farmcover_plain_flags", False):
+        return
+
+    def display_type_rich(self: TyperOption, ctx: Any) -> str | None:
+        return None if self.is_flag else original(self, ctx)
+
+    display_type_rich._farmcover_plain_flags = True  # type: ignore[attr-defined]
+    TyperOption.display_type_rich = display_type_rich  # type: ignore[method-assign]
+
+
+_plain_flags_in_help()
+
+
 def _register() -> None:
     from farmcover.cli import validate
 
@@ -59,7 +83,9 @@ def main(argv: list[str] | None = None) -> int:
         # with standalone_mode=False click returns a typer.Exit's code instead of raising it
         code = app(args=argv, standalone_mode=False)
     except FarmcoverError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        from farmcover.cli.terminal import plain
+
+        print(f"error: {plain(exc)}", file=sys.stderr)  # names from files may hold escape sequences
         return 2
     except typer.Exit as exc:
         return int(exc.exit_code or 0)

@@ -49,7 +49,10 @@ def report(scenario: Any, policy: Any, label: str, episodes: int, seed: int, as_
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"{label} on {scenario.display_name}: {episodes} episodes from seed {seed}")
+    from farmcover.cli.terminal import markup_safe
+
+    title = f"{label} on {scenario.display_name}: {episodes} episodes from seed {seed}"
+    table = Table(title=markup_safe(title))
     table.add_column("metric")
     table.add_column("value", justify="right")
     for key, value in summary.items():
@@ -65,7 +68,9 @@ def evaluate(
     scenario: Path = typer.Argument(None, help="Scenario YAML file."),
     planner: str | None = typer.Option(None, "--planner", help="Planner name, or 'list' to print the names."),
     episodes: int | None = typer.Option(None, "--episodes", min=1, help="Episodes (evaluation.episodes)."),
-    seed: int | None = typer.Option(None, "--seed", help="Seed of the first episode (evaluation.seed)."),
+    seed: int | None = typer.Option(
+        None, "--seed", min=0, help="Seed of the first episode (evaluation.seed)."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),
     policy_path: Path | None = typer.Option(
         None, "--policy", help="Trained policy zip (loaded weights-only unless --trust-model)."
@@ -86,6 +91,10 @@ def evaluate(
         return
     if scenario is None:
         raise ScenarioError("evaluate: give a scenario file")
+    if gif is not None:
+        from farmcover.atomic import check_writable
+
+        check_writable(gif, "--gif file")  # before the rollout, not after it
     sc = load_scenario(scenario)
     policy = make_policy(sc, planner, policy=policy_path, trust_model=trust_model)
     n = episodes if episodes is not None else sc.evaluation.episodes

@@ -17,7 +17,7 @@ def train(
         None, "--timesteps", min=1, help="Total agent-steps (training.timesteps)."
     ),
     quick: bool = typer.Option(False, "--quick", help="Use the short budget training.quick_timesteps."),
-    seed: int | None = typer.Option(None, "--seed", help="Seed (training.seed)."),
+    seed: int | None = typer.Option(None, "--seed", min=0, help="Seed (training.seed)."),
     resume: bool = typer.Option(
         False, "--resume", help="Continue from the newest checkpoint in --out that loads."
     ),

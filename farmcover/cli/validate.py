@@ -15,8 +15,17 @@ def validate(
     as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),
     no_field: bool = typer.Option(False, "--no-field", help="Check the YAML only; do not import the field."),
 ) -> None:
-    """Validate a scenario: schema, field import and rasterisation; print a summary or the error."""
+    """Validate a scenario: every check plan, evaluate and train make before they start (nothing is run).
+
+    Schema, training settings (PPO keys, network size, imitation teacher), field import and rasterisation,
+    and the simulator built once: start cells, free cells, fleet against the field, shadow polygons,
+    observation spaces of every curriculum stage.
+    """
+    from farmcover.cli.terminal import plain
+    from farmcover.train.runner import check_training
+
     sc = load_scenario(scenario)
+    check_training(sc)
     summary: dict[str, object] = {
         "scenario": str(scenario),
         "name": sc.display_name,
@@ -27,24 +36,30 @@ def validate(
         "observation": sc.observation.preset,
     }
     if not no_field:
+        from farmcover.env.observations import ObservationBuilder
         from farmcover.field import build_grid
+        from farmcover.sim import Sim
 
         grid = build_grid(sc)
+        sim = Sim(sc, batch_size=1, grid=grid)  # the checks every command meets when it builds its Sim
+        ObservationBuilder(sc, sim)
+        check_training(sc, with_field=True)
         rows, cols = grid.shape
         summary.update(
             rows=rows,
             cols=cols,
             free_cells=grid.n_free,
+            coverable_cells=sim.n_free,
             lower_bound_steps=lower_bound_steps(grid.n_free, sc.fleet.count),
             crs=grid.crs,
         )
     if as_json:
         typer.echo(json.dumps(summary))
         return
-    typer.echo(f"{scenario}: valid")
+    typer.echo(f"{plain(scenario)}: valid")
     for key, value in summary.items():
         if key != "scenario":
-            typer.echo(f"  {key:18s} {value}")
+            typer.echo(f"  {key:18s} {plain(value)}")
 
 
 def register(app: typer.Typer) -> None:
