@@ -43,6 +43,7 @@ def plan(
     as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),
 ) -> None:
     """Plan the field's coverage; write missions for QGroundControl, Mission Planner and Google Earth."""
+    from farmcover.atomic import remove_stale_partials
     from farmcover.cli.terminal import markup_safe
     from farmcover.config import load_scenario
     from farmcover.errors import ExportError
@@ -65,7 +66,9 @@ def plan(
     missions, planned = plan_missions(
         sc, grid, planner, run_seed, altitude_step_m=altitude_step, photo_interval_m=photo_interval
     )
-    written = export_missions(missions, prepare_out_dir(out), fmts, firmware=firmware)
+    out_dir = prepare_out_dir(out)
+    remove_stale_partials(out_dir)  # what a run killed while writing left behind
+    written = export_missions(missions, out_dir, fmts, firmware=firmware)
 
     rows = summary_rows(missions)
     if as_json:

@@ -245,3 +245,34 @@ def test_help_shows_flags_plainly(run, cmd: str, monkeypatch: pytest.MonkeyPatch
     assert re.search(r"--json\s+Print", out)  # a flag: no type column
     if cmd != "validate":
         assert re.search(r"--seed\s+<int range>", out)  # an option with a value keeps its type
+
+
+# ------------------------------------------------------------------------------------------ partials
+
+
+def test_plan_removes_partials_a_killed_run_left(tmp_path: Path, run) -> None:
+    # kill -9 during plan's write phase leaves staged files; later runs never removed them
+    import subprocess
+    import sys
+    import time
+
+    from farmcover.atomic import PIDLESS_STALE_S
+
+    out = tmp_path / "out"
+    out.mkdir()
+    old = out / ".farmcover-k1ll3d00.partial"  # the mission writer's staging name (no pid in it)
+    old.write_bytes(b'{"half": ')
+    stamp = time.time() - PIDLESS_STALE_S - 60
+    os.utime(old, (stamp, stamp))
+    recent = out / ".farmcover-l1ve0000.partial"  # maybe another plan writing now: kept
+    recent.write_bytes(b"")
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    dead = out / f".farmcover-{proc.pid}-abcd1234.drone_0.plan.partial.tmp"  # atomic.py's naming
+    dead.write_bytes(b"")
+    sc = _real_field_scenario(tmp_path, "killed")
+    code, _out, err = run("plan", sc, "--out", out, "--format", "geojson")
+    assert code == 0, err
+    names = sorted(p.name for p in out.iterdir())
+    assert old.name not in names and dead.name not in names
+    assert recent.name in names and any(n.endswith(".geojson") for n in names)
