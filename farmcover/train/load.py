@@ -130,7 +130,7 @@ def load_policy(
             raise KeyError("no policy tensors")
     except Exception as exc:
         raise ModelLoadError(f"{p}: refused ({type(exc).__name__}: {_first_line(exc)})") from None
-    mismatch = _state_mismatch(model.policy.state_dict(), params["policy"])
+    mismatch = _state_mismatch(model.policy.state_dict(), params["policy"])  # type: ignore[arg-type]
     if mismatch:
         raise ModelLoadError(
             f"{p}: does not fit this scenario's network: {mismatch}{_trained_for(p, scenario)}"
