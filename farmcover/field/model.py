@@ -117,6 +117,8 @@ def merge_polygons(geoms: list[Any]) -> Any:
     merged = [arr[g[0]] if len(g) == 1 else shapely.union_all(arr[g]) for g in groups]
     parts = shapely.get_parts(np.asarray(merged, dtype=object))
     parts = parts[shapely.get_type_id(parts) == 3]  # polygons only (a union of polygons holds nothing else)
+    # one winding for all parts, as union_all gives: exteriors counter-clockwise
+    parts = shapely.orient_polygons(parts, exterior_cw=False)
     return parts[0] if len(parts) == 1 else shapely.multipolygons(parts)
 
 

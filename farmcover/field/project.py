@@ -87,8 +87,13 @@ def check_geographic_range(geom: Any, crs: Any, label: str) -> None:
 
 def geodesic_area_m2(geom_wgs84: Any) -> float:
     """Area on the WGS84 ellipsoid of a lon/lat geometry, m² (holes subtracted)."""
-    area, _ = _wgs84_geod().geometry_area_perimeter(geom_wgs84)
-    return abs(float(area))
+    import shapely
+
+    # pyproj signs each ring's area by its winding: add the parts' magnitudes, so parts wound either way
+    # (a merged union keeps each feature's orientation) never cancel out
+    geod = _wgs84_geod()
+    parts = shapely.get_parts(geom_wgs84) if geom_wgs84.geom_type.startswith("Multi") else [geom_wgs84]
+    return float(sum(abs(geod.geometry_area_perimeter(part)[0]) for part in parts))
 
 
 @lru_cache(maxsize=1)

@@ -33,6 +33,10 @@ def test_every_shared_field_file_is_described(shared_data: Path, run_cli) -> Non
             no_grid.append(p.name)
         else:
             assert obj["grid"]["free"] == obj["cells"] > 0
+        if p.parent.name == "shapefile" and not p.name.startswith("spen"):
+            # register extracts of separate parcels: the union is the sum (parts wound either way must
+            # add up, not cancel: a merged union once gave in-10k 2.5 ha instead of 62.6)
+            assert obj["total_area_ha"] == pytest.approx(obj["sum_area_ha"], rel=1e-4), p
     assert sorted(no_grid) == [
         "dk-marker-2026-utm32",
         "fiboa-v030-example.json",
@@ -93,3 +97,20 @@ def test_far_apart_features_have_no_grid_but_all_areas(tmp_path: Path, run_cli) 
     code, out, err = run_cli("field", "info", write_geojson(tmp_path / "f.geojson", fc))
     assert code == 0, err
     assert "#0    a" in out and "#1    b" in out and "no grid: all 2 features span" in out
+
+
+def test_union_area_of_features_wound_either_way_adds_up(tmp_path: Path) -> None:
+    # 40 separate squares and two overlapping ones: the overlapping pair is unioned (GEOS winds it
+    # clockwise), the others keep their own winding; the union's area must still be the sum
+    from farmcover.field.pipeline import read_field
+
+    feats = [feature([square_lonlat(50.0, lon0=LON0 + 0.002 * i)], f"f{i}") for i in range(40)]
+    feats += [
+        feature([square_lonlat(50.0, lat0=51.99)], "a"),
+        feature([square_lonlat(50.0, lat0=51.99)], "b"),
+    ]
+    field = read_field(
+        write_geojson(tmp_path / "many.geojson", {"type": "FeatureCollection", "features": feats})
+    )
+    by = {f.name: f.area_ha for f in field.features}
+    assert field.area_ha == pytest.approx(sum(by[f"f{i}"] for i in range(40)) + by["a"], rel=1e-9)
