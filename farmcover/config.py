@@ -227,6 +227,48 @@ class CloudsSection(StrictModel):
         return self
 
 
+# ---------------------------------------------------------------------------------------- forecast
+
+
+class ForecastSection(StrictModel):
+    """What a planner, a guidance source or a policy may know of the shadows to come (docs/simulation.md).
+
+    Every decision reads the current state (drones, coverage, the shadow now, the obstacles' cells now)
+    plus this forecast, and nothing else: no random draw that has not yet taken effect.
+    """
+
+    #: ``none``: the current shadow only (assumed to persist); ``model``: the shadow model's statistics
+    #: from the current state; ``noisy``: ``model`` under a forecast wind that errs by the amounts below;
+    #: ``oracle``: the true future (the simulator's own coming draws), labelled "oracle" in every table.
+    #: Unset: ``noisy`` for ``wind``/``stochastic``, ``model`` for the other cloud models.
+    mode: Literal["none", "model", "noisy", "oracle"] | None = None
+    #: ``oracle``: steps of the true future revealed, the model's statistics after them (unset: all)
+    oracle_steps: Annotated[int, Field(ge=1, le=10_000)] | None = None
+    #: ``noisy``: standard deviation of the forecast wind direction's error, degrees (drawn per episode)
+    wind_dir_error_deg: Annotated[float, Field(ge=0, le=180)] = 15.0
+    #: ``noisy``: standard deviation of the forecast wind speed's relative error (drawn per episode)
+    wind_speed_error: Annotated[float, Field(ge=0, le=2)] = 0.2
+
+    @model_validator(mode="after")
+    def _oracle_only(self) -> ForecastSection:
+        if self.oracle_steps is not None and self.mode != "oracle":
+            raise ValueError("oracle_steps is only read with mode: oracle")
+        return self
+
+    def resolved_mode(self, cloud_model: str) -> str:
+        """The mode in force for ``cloud_model`` (the default when ``mode`` is unset)."""
+        if self.mode is not None:
+            return self.mode
+        return "noisy" if cloud_model in ("wind", "stochastic") else "model"
+
+    def label(self, cloud_model: str) -> str:
+        """Label for tables: ``none``, ``model``, ``noisy`` or ``oracle`` (``oracle-1`` for one step)."""
+        mode = self.resolved_mode(cloud_model)
+        if mode == "oracle" and self.oracle_steps is not None:
+            return f"oracle-{self.oracle_steps}"
+        return mode
+
+
 # ----------------------------------------------------------------------------------------- rewards
 
 
@@ -389,6 +431,7 @@ class Scenario(StrictModel):
     cell: CellSection = CellSection()
     fleet: FleetSection = FleetSection()
     clouds: CloudsSection = CloudsSection()
+    forecast: ForecastSection = ForecastSection()
     rewards: RewardsSection = RewardsSection()
     observation: ObservationSection = ObservationSection()
     episode: EpisodeSection = EpisodeSection()
@@ -443,6 +486,9 @@ class Scenario(StrictModel):
         for section, key, default in _LATE_KEYS:
             if data[section].get(key, default) == default:
                 data[section].pop(key, None)
+        for name, section_default in _LATE_SECTIONS:
+            if data.get(name) == section_default:
+                data.pop(name, None)
         blob = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()
 
@@ -452,6 +498,10 @@ class Scenario(StrictModel):
 
 #: (section, key, default) of keys added after the first policies were shipped (see Scenario.digest)
 _LATE_KEYS = (("training", "imitation", None), ("observation", "guidance_planner", "guided"))
+#: (section, its default as JSON) of whole sections added later, dropped from the digest at their defaults
+_LATE_SECTIONS = (("forecast", ForecastSection().model_dump(mode="json")),)
+
+
 class _NestingTooDeep(Exception):
     """Raised inside the composer when collections nest deeper than the loader's ``max_depth``."""
 
@@ -566,7 +616,10 @@ def scenario_from_dict(data: Any, where: str = "scenario", base_dir: Path | None
 
 def _check_seeds(scenario: Scenario, where: str) -> None:
     """numpy's ``default_rng`` refuses negative seeds: say so at load time, naming the key."""
-    for key, value in (("training.seed", scenario.training.seed), ("evaluation.seed", scenario.evaluation.seed)):
+    for key, value in (
+        ("training.seed", scenario.training.seed),
+        ("evaluation.seed", scenario.evaluation.seed),
+    ):
         if value < 0:
             raise ScenarioError(f"{where}: {key}: must be 0 or more (got {value})")
 

@@ -261,7 +261,7 @@ class Navigator:
             self._shade = np.zeros((sim.B, 0, sim.H, sim.W), dtype=bool)
         else:
             steps = max(1, min(self.horizon, int(sim.clouds_cfg.forecast_horizon)))
-            if not getattr(sim.clouds, "exact", True):
+            if not sim.forecast.binary:
                 # a random walk's marginal rarely passes the threshold after a few steps: not worth reading
                 steps = min(steps, self.inexact_horizon)
             self._shade = np.ascontiguousarray(sim.shadow_forecast(steps) > self.threshold)

@@ -443,7 +443,7 @@ class LookaheadPlanner(FrontierPlanner):
         cfg = sim.clouds_cfg
         if cfg.model == "none":
             return np.zeros((sim.B, 0, sim.H, sim.W), dtype=bool)
-        if getattr(sim.clouds, "exact", True):
+        if sim.forecast.binary:
             steps = max(1, min(self.horizon, int(cfg.forecast_horizon)))
             return np.ascontiguousarray(sim.shadow_forecast(steps) > 0.5)
         # a random walk: only its first steps are worth reading, and then no shadow is assumed

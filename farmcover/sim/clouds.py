@@ -20,14 +20,15 @@ against the shadow of ``t + 1`` (see :mod:`farmcover.sim.core`).
     steps ``t`` (counted from 1) with ``t % move_every == 0``, so ``move_every = 2`` is half the drone
     speed. A move that would leave the grid or enter a cell that is not free is dropped (the obstacle stays).
     Obstacles may share a cell and may move onto a drone (the drone is then in shadow: it cannot cover
-    that cell, and no collision is counted). The move to step ``t + 1`` is drawn one step ahead, so the
-    obstacle cells of the next step (``next_cells``) are known exactly.
+    that cell, and no collision is counted). The move into step ``t + 1`` is drawn inside ``advance``, after
+    every decision of step ``t`` has been made: no state holds a move that has not yet happened.
 
-Forecast semantics (:meth:`CloudModel.shadow_forecast`): ``out[b, s-1]`` is the probability that each
-cell is shadowed at step ``t + s``. It is exact (0 or 1) for ``none`` and ``static``. For ``grid`` the first
-step is exact (the move is already drawn) and later steps hold the marginal probability of the random walk
-(one-step diffusion of each obstacle's cell distribution at every move step, obstacles independent:
-``P(shadow) = 1 − Π_i (1 − P_i)``).
+Model forecast (:meth:`CloudModel.shadow_forecast`): ``out[b, s-1]`` is the probability that each cell is
+shadowed at step ``t + s``, computed from the current state only and drawing no random number. It is exact
+(0 or 1) for ``none`` and ``static``. For ``grid`` it is the marginal probability of the random walk started
+from the obstacles' cells now (one-step diffusion of each obstacle's cell distribution at every move step,
+obstacles independent: ``P(shadow) = 1 − Π_i (1 − P_i)``). What a decision may read of it is chosen by the
+scenario's ``forecast`` section (:mod:`farmcover.sim.forecast`).
 
 Time available (:meth:`CloudModel.time_available`): the steps from now until a cell is next shadowed,
 ``horizon`` if not within ``horizon − 1`` steps, 0 when shadowed now. Written with ``p_0`` the shadow now
@@ -37,6 +38,8 @@ as independent) for probabilistic ones.
 """
 
 from __future__ import annotations
+
+import copy
 
 import numba
 import numpy as np
@@ -57,7 +60,8 @@ class CloudModel:
     #: uniforms one environment may draw in one ``advance`` / one ``reset``
     rng_step = 0
     rng_reset = 0
-    #: True where ``shadow_forecast`` is exactly 0/1 for every step (within ``forecast_horizon``)
+    #: True where ``shadow_forecast`` holds only 0/1 values (certain under the model, within
+    #: ``forecast_horizon``); the ``grid`` walk and ``stochastic`` drift give probabilities
     exact = True
 
     def __init__(
@@ -78,8 +82,18 @@ class CloudModel:
         """Move the clouds of ``ids`` from step ``t[b]`` to ``t[b] + 1`` and write their shadow."""
 
     def shadow_forecast(self, steps: int, t: NDArray[np.int64]) -> NDArray[np.float32]:
-        """``float32[B, steps, H, W]``: probability of shadow at ``t + 1 … t + steps``."""
+        """``float32[B, steps, H, W]``: the model's probability of shadow at ``t + 1 … t + steps``."""
         return np.zeros((self.B, steps, self.H, self.W), dtype=np.float32)
+
+    def clone(self) -> CloudModel:
+        """An independent copy of the state (for the labelled ``oracle`` forecast, which plays it forward)."""
+        twin = copy.copy(self)
+        for name, value in vars(self).items():
+            if isinstance(value, np.ndarray) and value.flags.writeable:
+                setattr(twin, name, value.copy())
+            elif isinstance(value, dict):
+                setattr(twin, name, {})
+        return twin
 
     def time_available(self, horizon: int, t: NDArray[np.int64]) -> NDArray[np.int32]:
         """``int32[B, H, W]``: steps until each cell is next shadowed (``horizon`` if not within it)."""
@@ -163,7 +177,6 @@ class GridClouds(CloudModel):
 
     Attributes:
         cells: ``int64[B, count, 2]`` obstacle cells now.
-        next_cells: ``int64[B, count, 2]`` obstacle cells at the next step (already drawn).
     """
 
     exact = False
@@ -177,7 +190,7 @@ class GridClouds(CloudModel):
         self.rng_step = self.count
         self.rng_reset = 2 * self.count
         self.cells = np.zeros((batch_size, self.count, 2), dtype=np.int64)
-        self.next_cells = np.zeros((batch_size, self.count, 2), dtype=np.int64)
+        self._moved = np.zeros((batch_size, self.count, 2), dtype=np.int64)
         self._candidates = np.zeros((0, 2), dtype=np.int64)
 
     def set_starts(self, starts: NDArray[np.int64]) -> None:
@@ -192,20 +205,17 @@ class GridClouds(CloudModel):
             )
 
     def reset(self, ids: NDArray[np.int64], rng: BatchRng, starts: NDArray[np.int64]) -> None:
-        _grid_reset(
-            ids, self._candidates, self.cells, self.next_cells, self.free, self.move_every,
-            rng.buf, rng.pos, self.shadow,
-        )  # fmt: skip
+        _grid_reset(ids, self._candidates, self.cells, rng.buf, rng.pos, self.shadow)
 
     def advance(self, ids: NDArray[np.int64], t: NDArray[np.int64], rng: BatchRng) -> None:
         _grid_advance(
-            ids, t, self.cells, self.next_cells, self.free, self.move_every, rng.buf, rng.pos, self.shadow
+            ids, t, self.cells, self._moved, self.free, self.move_every, rng.buf, rng.pos, self.shadow
         )
 
     def shadow_forecast(self, steps: int, t: NDArray[np.int64]) -> NDArray[np.float32]:
         out = np.zeros((self.B, steps, self.H, self.W), dtype=np.float32)
         if steps > 0 and self.count > 0:
-            _grid_forecast(self.next_cells, t, self.free, self.move_every, out)
+            _grid_forecast(self.cells, t, self.free, self.move_every, out)
         return out
 
 
@@ -233,7 +243,7 @@ def _paint(cells: NDArray[np.int64], b: int, shadow: NDArray[np.bool_]) -> None:
 
 
 @numba.njit(cache=True)
-def _grid_reset(ids, cand, cells, next_cells, free, move_every, buf, pos, shadow):
+def _grid_reset(ids, cand, cells, buf, pos, shadow):
     m = cand.shape[0]
     n_obs = cells.shape[1]
     order = np.empty(m, dtype=np.int64)
@@ -248,35 +258,33 @@ def _grid_reset(ids, cand, cells, next_cells, free, move_every, buf, pos, shadow
             order[j] = tmp
             cells[b, i, 0] = cand[order[i], 0]
             cells[b, i, 1] = cand[order[i], 1]
-        if 1 % move_every == 0:
-            _walk(cells, next_cells, b, free, buf, pos)
-        else:
-            next_cells[b] = cells[b]
         _paint(cells, b, shadow)
 
 
 @numba.njit(cache=True)
-def _grid_advance(ids, t, cells, next_cells, free, move_every, buf, pos, shadow):
+def _grid_advance(ids, t, cells, moved, free, move_every, buf, pos, shadow):
+    """The walk into step ``t + 1``, drawn now (after the decisions of step ``t``)."""
     for n in range(ids.shape[0]):
         b = ids[n]
-        cells[b] = next_cells[b]
-        if (t[b] + 2) % move_every == 0:
-            _walk(cells, next_cells, b, free, buf, pos)
+        if (t[b] + 1) % move_every == 0:
+            _walk(cells, moved, b, free, buf, pos)
+            cells[b] = moved[b]
         _paint(cells, b, shadow)
 
 
 @numba.njit(cache=True)
-def _grid_forecast(next_cells, t, free, move_every, out):
-    """Marginal shadow probability of independent random walkers, on each walker's support box only."""
+def _grid_forecast(cells, t, free, move_every, out):
+    """Marginal shadow probability of independent random walkers started from ``cells`` at step ``t``,
+    on each walker's support box only."""
     B, steps, H, W = out.shape
-    n_obs = next_cells.shape[1]
+    n_obs = cells.shape[1]
     p = np.zeros((n_obs, H, W), dtype=np.float64)
     q = np.zeros((H, W), dtype=np.float64)
     box = np.zeros((n_obs, 4), dtype=np.int64)  # r0, r1, c0, c1 of each walker's support
     for b in range(B):
         for i in range(n_obs):
-            r = next_cells[b, i, 0]
-            c = next_cells[b, i, 1]
+            r = cells[b, i, 0]
+            c = cells[b, i, 1]
             p[i, box[i, 0] : box[i, 1] + 1, box[i, 2] : box[i, 3] + 1] = 0.0
             p[i, r, c] = 1.0
             box[i, 0] = r
@@ -284,7 +292,7 @@ def _grid_forecast(next_cells, t, free, move_every, out):
             box[i, 2] = c
             box[i, 3] = c
         for s in range(1, steps + 1):
-            if s > 1 and (t[b] + s) % move_every == 0:
+            if (t[b] + s) % move_every == 0:
                 for i in range(n_obs):
                     r0 = max(0, box[i, 0] - 1)
                     r1 = min(H - 1, box[i, 1] + 1)

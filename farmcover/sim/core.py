@@ -6,8 +6,10 @@ kernels loop over the batch, Python never does). The PettingZoo env is the ``B =
 Rules of one step (environment ``b`` at step ``t``, actions ``UP, DOWN, LEFT, RIGHT, STAY`` of
 :mod:`farmcover.sim.actions`):
 
-1. **Clouds move first**: the cloud model advances to step ``t + 1`` and writes ``shadow[b]``, the shadow the
-   drones see while they move (so the first step of :meth:`Sim.shadow_forecast` is what blocks them).
+1. **Clouds move first**: the cloud model draws and makes its move to step ``t + 1`` and writes
+   ``shadow[b]``, the shadow the drones see while they move. The move is drawn here, after every decision
+   of step ``t``: a decision knows of it only what the scenario's ``forecast`` section allows
+   (:mod:`farmcover.sim.forecast`).
 2. **Drones move in index order** ``0 … k−1``. ``STAY`` keeps the cell. A move outside the grid, onto a cell
    that is not free, or onto a shadowed cell leaves the drone in place and counts a *collision*
    (``rewards.collision``); a shadowed target also counts a *shadow hit*. A move onto a cell held by another
@@ -64,6 +66,7 @@ from farmcover.config import CloudsSection, Scenario, coerce_scenario, lower_bou
 from farmcover.errors import ScenarioError
 from farmcover.field.grid import FieldGrid
 from farmcover.sim.clouds import CloudModel, GridClouds, NoClouds, StaticClouds
+from farmcover.sim.forecast import Forecaster
 from farmcover.sim.kernels import reset_drones, step_drones
 from farmcover.sim.rng import BatchRng
 
@@ -196,6 +199,10 @@ class Sim:
         need = max(self.clouds.rng_step, self.clouds.rng_reset, 1)
         # a block of at least 8 worst-case steps: refills stay rare, memory stays small (4 KiB per env)
         self.rng = BatchRng(B, block=max(512, 8 * need))
+        #: what decisions may know of the shadows to come (the scenario's ``forecast`` section)
+        self.forecast = Forecaster(
+            scenario.forecast, self.clouds, self.rng, int(self.clouds_cfg.forecast_horizon)
+        )
         self._all = np.arange(B, dtype=np.int64)
         self._was_reset = False
 
@@ -259,6 +266,7 @@ class Sim:
                 self.rng.seed(b, None)
         self.rng.ensure(ids, max(self.clouds.rng_reset, 1))
         self.clouds.reset(ids, self.rng, self.starts)
+        self.forecast.reset(ids, None if seeds is None else seed_list)
         reset_drones(
             ids, self.starts, self.pos, self.covered, self.visits, self.shadow, self.battery,
             self.battery_steps, self.t, self.n_covered, self.collisions, self.shadow_hits, self.revisits,
@@ -306,27 +314,24 @@ class Sim:
 
     # ------------------------------------------------------------------ forecast
     def shadow_forecast(self, steps: int) -> NDArray[np.float32]:
-        """``float32[B, steps, H, W]``: probability that each cell is shadowed at ``t+1 … t+steps``.
-
-        Exact (0/1) for ``none``, ``static`` and ``wind`` (within ``clouds.forecast_horizon`` steps); for
-        ``stochastic`` the ellipses at their expected centres blurred by the spread of the drift; for ``grid``
-        the random walk's marginal (first step exact). No random number is drawn.
+        """``float32[B, steps, H, W]``: probability that each cell is shadowed at ``t+1 … t+steps``, as the
+        scenario's ``forecast`` section allows (:mod:`farmcover.sim.forecast`). No random number is drawn.
         """
         steps = int(steps)
         if steps < 0:
             raise ValueError(f"steps must be non-negative (got {steps})")
-        return self.clouds.shadow_forecast(steps, self.t)
+        return self.forecast.shadow_forecast(steps, self.t)
 
     def time_available(self, horizon: int | None = None) -> NDArray[np.int32]:
-        """``int32[B, H, W]``: steps from now until each cell is next shadowed.
+        """``int32[B, H, W]``: steps from now until each cell is next shadowed, under the forecast.
 
         0 where shadowed now, ``horizon`` (default ``clouds.forecast_horizon``) where not shadowed within
-        ``horizon − 1`` steps; the expected value (floored) for the probabilistic models.
+        ``horizon − 1`` steps; the expected value (floored) for probabilistic forecasts.
         """
         h = int(self.clouds_cfg.forecast_horizon if horizon is None else horizon)
         if h < 1:
             raise ValueError(f"horizon must be at least 1 (got {h})")
-        return self.clouds.time_available(h, self.t)
+        return self.forecast.time_available(h, self.t)
 
     # ------------------------------------------------------------------ summaries
     @property

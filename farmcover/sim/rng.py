@@ -44,6 +44,15 @@ class BatchRng:
         self.gens[b] = np.random.default_rng(seed)
         self.pos[b] = self.block
 
+    def perturb(self, seed: int) -> None:
+        """Replace every value not yet drawn and reseed every generator (the causality test's counterfactual:
+        the same past, another future)."""
+        gen = np.random.default_rng(seed)
+        for b in range(self.buf.shape[0]):
+            p = int(self.pos[b])
+            self.buf[b, p:] = gen.random(self.block - p)
+            self.gens[b] = np.random.default_rng(gen.integers(2**63))
+
     def ensure(self, ids: NDArray[np.int64] | None, need: int) -> None:
         """Refill the rows of ``ids`` (all when None) that have fewer than ``need`` values left."""
         if need > self.block:

@@ -166,22 +166,47 @@ class WindClouds(CloudModel):
         self.tick[ids] += 1
 
     # ------------------------------------------------------------------ forecast
-    def shadow_forecast(self, steps: int, t: NDArray[np.int64]) -> NDArray[np.float32]:
+    def _state_under(self, vel: NDArray[np.float64] | None) -> tuple[Any, ...]:
+        """The state as a forecaster assuming wind ``vel[b] = (vx, vy, speed)`` sees it: today's centres,
+        moved on by ``vel`` instead of the true wind (spawn points shifted by ``age · (v − vel)``)."""
+        if vel is None:
+            return self._state()
+        x0 = self.x0 + self.age * (self.vel[:, 0:1] - vel[:, 0:1])
+        y0 = self.y0 + self.age * (self.vel[:, 1:2] - vel[:, 1:2])
+        return (x0, y0, self.age, self.ox, self.oy, self.dvx, self.dvy,
+                self.a, self.b, self.ct, self.st, self.alive, np.ascontiguousarray(vel))  # fmt: skip
+
+    def shadow_forecast(
+        self, steps: int, t: NDArray[np.int64], vel: NDArray[np.float64] | None = None
+    ) -> NDArray[np.float32]:
+        """The model forecast; ``vel`` (``float64[B, 3]``, cells/step) replaces the true wind."""
         out = np.zeros((self.B, steps, self.H, self.W), dtype=np.float32)
         if steps > 0:
             kernel = _stochastic_forecast if self.stochastic else _wind_forecast
-            kernel(self.params, *self._state(), out)  # type: ignore[call-arg]
+            kernel(self.params, *self._state_under(vel), out)  # type: ignore[call-arg]
         return out
 
-    def time_available(self, horizon: int, t: NDArray[np.int64]) -> NDArray[np.int32]:
+    def time_available(
+        self, horizon: int, t: NDArray[np.int64], vel: NDArray[np.float64] | None = None
+    ) -> NDArray[np.int32]:
         """First shadowed step per cell, solved per cloud (constant velocity: a quadratic in s).
 
         Within ``forecast_horizon + 1`` steps the result is exact, so it is kept per horizon and brought
         forward by one step at a time (counts down, the new last step painted, cells whose shadow just
         ended solved again); any other case is solved from scratch. Both give the same numbers.
         ``stochastic``: ``floor(Σ_s Π_{j≤s} (1 − p_j))`` over the blurred forecast ``p`` (the expected first
-        shadowed step, capped at ``horizon``), computed without storing the forecast.
+        shadowed step, capped at ``horizon``), computed without storing the forecast. With ``vel`` (a
+        forecast wind) every environment is solved afresh.
         """
+        if vel is not None:
+            h = int(horizon)
+            out = np.full((self.B, self.H, self.W), h, dtype=np.int32)
+            state = self._state_under(vel)
+            if self.stochastic:
+                _stochastic_ta(self.params, *state, self.shadow, h, out)  # type: ignore[call-arg]
+            else:
+                _wind_ta(np.full(self.B, 2, dtype=np.int64), self.params, *state, self.shadow, h, out)  # type: ignore[call-arg]
+            return out
         h = int(horizon)
         if self.stochastic:
             out = np.empty((self.B, self.H, self.W), dtype=np.int32)

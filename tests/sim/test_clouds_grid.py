@@ -48,24 +48,29 @@ def test_obstacles_stay_on_free_cells_and_move_only_every_move_every_steps(move_
     assert len(moved_at) > 60 // move_every // 2
 
 
-def test_first_forecast_step_is_exact_and_later_ones_are_probabilities() -> None:
+def test_model_forecast_starts_from_the_cells_now_and_the_oracle_from_the_next() -> None:
     sim = make(1, batch=3)
     sim.reset(seeds=[5, 6, 7])
+    assert sim.forecast.mode == "model" and not sim.forecast.binary
     fc = sim.shadow_forecast(6)
     assert fc.shape == (3, 6, 5, 6) and fc.dtype == np.float32
-    assert set(np.unique(fc[:, 0]).tolist()) <= {0.0, 1.0}
-    nxt = sim.clouds.next_cells.copy()  # type: ignore[attr-defined]
-    sim.step(np.full((3, 1), STAY))
-    assert (fc[:, 0] == sim.shadow).all()
-    assert (sim.clouds.cells == nxt).all()  # type: ignore[attr-defined]
+    # the move into the next step is not drawn yet: its forecast is the walk's, not 0/1
+    assert ((fc[:, 0] > 0) & (fc[:, 0] < 1)).any()
     assert ((fc >= 0) & (fc <= 1)).all()
-    assert ((fc[:, 1:] > 0) & (fc[:, 1:] < 1)).any()
     assert not fc[:, :, ~sim.free].any()  # obstacles never reach a non-free cell
+    oracle = make(1, batch=3)
+    oracle.forecast.mode = "oracle"
+    oracle.reset(seeds=[5, 6, 7])
+    ofc = oracle.shadow_forecast(6)
+    assert (oracle.shadow_forecast(6) == ofc).all()  # reading it draws nothing
+    for s in range(6):
+        oracle.step(np.full((3, 1), STAY))
+        assert (ofc[:, s] == oracle.shadow).all()  # the oracle is the true future
 
 
 def test_forecast_matches_the_random_walk_by_hand() -> None:
-    # one obstacle on a 1×3 strip, at the middle cell next step; it moves every step:
-    # up/down leave the grid (stay), left/right move: P = [1/4, 1/2, 1/4] one move later
+    # one obstacle in the middle of a 1×3 strip now; it moves every step: up/down leave the grid (stay),
+    # left/right move: P = [1/4, 1/2, 1/4] after one move
     sc = scenario_from_dict(
         {
             "field": {"grid": {"rows": 1, "cols": 3}},
@@ -76,19 +81,22 @@ def test_forecast_matches_the_random_walk_by_hand() -> None:
     sim = Sim(sc)
     sim.reset(seeds=[0])
     sim.clouds.cells[0, 0] = (0, 1)  # type: ignore[attr-defined]
-    sim.clouds.next_cells[0, 0] = (0, 1)  # type: ignore[attr-defined]
     sim.shadow[0] = [[False, True, False]]
     fc = sim.shadow_forecast(3)
-    assert fc[0, 0, 0].tolist() == [0.0, 1.0, 0.0]
-    assert fc[0, 1, 0].tolist() == pytest.approx([0.25, 0.5, 0.25])
+    assert fc[0, 0, 0].tolist() == pytest.approx([0.25, 0.5, 0.25])
     # two moves: from the ends a move outward or up/down stays (3/4), inward 1/4
-    assert fc[0, 2, 0].tolist() == pytest.approx(
+    assert fc[0, 1, 0].tolist() == pytest.approx(
         [0.25 * 0.75 + 0.5 * 0.25, 0.25 * 0.25 * 2 + 0.5 * 0.5, 0.3125]
     )
+    assert fc[0, 2, 0].tolist() == pytest.approx([0.328125, 0.34375, 0.328125])
     ta = sim.time_available(4)
-    # cell 1 is shadowed now → 0; cells 0 and 2: E[min(T,4)] = 1 + 1 + 0.75 + 0.75·0.6875 → floor 3
-    assert ta[0, 0].tolist() == [3, 0, 3]
-    assert sim.time_available(2)[0, 0].tolist() == [2, 0, 2]
+    # cell 1 is shadowed now → 0; cells 0 and 2: E[min(T,4)] = 1 + 0.75 + 0.75·0.6875 + 0.75·0.6875·0.671875
+    # = 2.61 → floor 2
+    assert ta[0, 0].tolist() == [2, 0, 2]
+    assert sim.time_available(2)[0, 0].tolist() == [1, 0, 1]
+    sim.forecast.mode = "none"  # the shadow now, persisting
+    assert sim.shadow_forecast(2)[0, :, 0].tolist() == [[0.0, 1.0, 0.0]] * 2
+    assert sim.time_available(4)[0, 0].tolist() == [4, 0, 4]
 
 
 def test_time_available_is_zero_in_shadow() -> None:

@@ -14,13 +14,15 @@ from farmcover.sim.actions import STAY
 from farmcover.sim.wind import WindClouds
 
 
-def make(rows: int, cols: int, batch: int = 1, **clouds: Any) -> Sim:
+def make(rows: int, cols: int, batch: int = 1, forecast: dict[str, Any] | None = None, **clouds: Any) -> Sim:
+    """A wind field; the forecast is the model's (the true wind) unless ``forecast`` says otherwise."""
     sc = scenario_from_dict(
         {
             "field": {"grid": {"rows": rows, "cols": cols}},
             "cell": {"size_m": 10},
             "fleet": {"count": 1, "start": [[0, 0]], "speed_mps": 10},
             "clouds": {"model": "wind", **clouds},
+            "forecast": forecast if forecast is not None else {"mode": "model"},
             "episode": {"max_steps": 10_000},
         }
     )
@@ -223,3 +225,33 @@ def _error(**clouds: Any) -> str:
     except ScenarioError as exc:
         return str(exc)
     return ""
+
+
+def test_noisy_forecast_moves_todays_clouds_with_an_erring_wind_and_leaves_the_episode_alone() -> None:
+    common = {"wind_speed_mps": 7, "shadow_fraction": 0.35, "radius_m": (15, 45), "forecast_horizon": 16}
+    model = make(14, 17, batch=4, **common)
+    noisy = make(14, 17, batch=4, forecast={"mode": "noisy"}, **common)
+    assert noisy.forecast.mode == "noisy" and noisy.forecast.binary and not noisy.forecast.exact
+    exact0 = make(14, 17, batch=4, forecast={"mode": "noisy", "wind_dir_error_deg": 0, "wind_speed_error": 0},
+                  **common)  # fmt: skip
+    for sim in (model, noisy, exact0):
+        sim.reset(seeds=[0, 1, 2, 3])
+        for _ in range(3):
+            sim.step(np.full((4, 1), STAY))
+    assert (model.shadow == noisy.shadow).all()  # the forecast's errors draw from a stream of their own
+    assert (exact0.shadow_forecast(16) == model.shadow_forecast(16)).all()
+    assert (exact0.time_available(16) == model.time_available(16)).all()
+    fc = noisy.shadow_forecast(16)
+    assert not (fc == model.shadow_forecast(16)).all()
+    # per episode: a rotation and a speed factor drawn from the seed, different across episodes
+    err = noisy.forecast.dir_err_rad.copy()
+    assert len(set(err.round(9).tolist())) == 4 and (np.abs(err) < np.radians(90)).all()
+    again = make(14, 17, batch=4, forecast={"mode": "noisy"}, **common)
+    again.reset(seeds=[0, 1, 2, 3])
+    assert (again.forecast.dir_err_rad == err).all()
+    # the noisy forecast of a step is today's clouds moved on by the erring wind
+    v = noisy.forecast.forecast_wind()
+    assert v is not None
+    vel = noisy.clouds.vel  # type: ignore[attr-defined]
+    ratio = np.hypot(v[:, 0], v[:, 1]) / np.hypot(vel[:, 0], vel[:, 1])
+    np.testing.assert_allclose(ratio, noisy.forecast.speed_factor)
