@@ -24,6 +24,7 @@ _REGISTRY: dict[str, tuple[str, str]] = {
     "frontier": ("farmcover.planners.frontier", "FrontierPlanner"),
     "frontier-regions": ("farmcover.planners.frontier", "RegionFrontierPlanner"),
     "frontier-rollout": ("farmcover.planners.lookahead", "LookaheadPlanner"),
+    "sampled-rollout": ("farmcover.planners.sampled", "SampledRolloutPlanner"),
     "guided": ("farmcover.planners.guided", "GuidedPlanner"),
     "survey": ("farmcover.planners.survey", "SurveyPlanner"),
 }

@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
-from farmcover.config import load_scenario
+from farmcover.config import ForecastSection, load_scenario
 from farmcover.evaluate.rollout import rollout
 from farmcover.planners.base import UNREACHED
 from farmcover.planners.frontier import FrontierPlanner, _score_pick
@@ -57,10 +58,13 @@ def test_study_static_reaches_the_optimum() -> None:
     assert m.completed and m.steps == 32
 
 
-def test_study_moving_mean_steps() -> None:
-    # seeds 0..199: 39.26 mean before (heading before holes, no risk), 38.01 now; bound 35
-    ms = rollout(load_scenario(SCENARIOS / "study_6x6_moving.yaml"), FrontierPlanner(), episodes=200)
+@pytest.mark.parametrize(("mode", "mean", "most"), [("none", 42.6, 85), ("model", 40.0, 60)])
+def test_study_moving_mean_steps(mode: str, mean: float, most: int) -> None:
+    # seeds 0..199, bound 35: the obstacles' cells now only (``none``, persisting) 42.17 mean, max 81;
+    # the walk's statistics from them (``model``) 39.51, max 55
+    sc = load_scenario(SCENARIOS / "study_6x6_moving.yaml").with_updates(forecast=ForecastSection(mode=mode))
+    ms = rollout(sc, FrontierPlanner(), episodes=200)
     steps = np.array([m.steps for m in ms])
     assert all(m.completed for m in ms)
-    assert steps.mean() <= 38.5
-    assert steps.max() <= 63
+    assert steps.mean() <= mean
+    assert steps.max() <= most

@@ -59,14 +59,16 @@ def test_quadrant_snakes_reach_the_bound_without_clouds() -> None:
 
 
 def test_moving_four_drones_better_than_frontier_and_deterministic() -> None:
-    # seeds 0..99: frontier 11.24 steps (ratio 1.405), frontier-regions 10.13 (1.266); bound 8
+    # seeds 0..99, forecast none (the obstacles' cells now only): frontier 13.69 steps (ratio 1.711),
+    # frontier-regions 12.86 (1.608); bound 8
     sc = load_scenario(SCENARIOS / "study_6x6_moving_4drones.yaml")
     a = rollout(sc, RegionFrontierPlanner(), episodes=100)
     b = rollout(sc, RegionFrontierPlanner(), episodes=100, batch=7)
     assert all(m.completed for m in a)
     steps = np.array([m.steps for m in a])
     assert steps.tolist() == [m.steps for m in b]  # same episodes whatever the batching
-    assert steps.mean() / 8 <= 1.30
+    assert steps.mean() / 8 <= 1.65
+    assert steps.mean() < np.mean([m.steps for m in rollout(sc, FrontierPlanner(), episodes=100)])
     assert steps.min() >= 8
 
 

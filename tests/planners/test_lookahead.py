@@ -6,9 +6,10 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from numpy.typing import NDArray
 
-from farmcover.config import CloudsSection, load_scenario
+from farmcover.config import CloudsSection, ForecastSection, load_scenario
 from farmcover.evaluate.rollout import rollout
 from farmcover.planners import PLANNER_NAMES, get_planner
 from farmcover.planners.frontier import FrontierPlanner
@@ -39,6 +40,7 @@ class ScriptedSim:
         self._shade = shade  # shade[q]: shadow at step q + 1, clear before and after
         self.clouds_cfg = SimpleNamespace(model="wind", forecast_horizon=64)
         self.clouds = SimpleNamespace(exact=True)
+        self.forecast = SimpleNamespace(binary=True, exact=True)
         self.covered = np.zeros((1, self.H, self.W), dtype=bool)
         for r, c in starts:
             self.covered[0, r, c] = True
@@ -120,8 +122,8 @@ def test_deadline_cell_first_wins_on_the_strip() -> None:
 
 
 def test_two_drones_promise_never_slips_and_batching_does_not_matter() -> None:
-    # the wind forecast is exact, so the model is the core: the kept plan's finish never moves later
-    sc = load_scenario(SCENARIOS / "two_drones.yaml")
+    # the wind's model forecast is exact, so the model is the core: the kept plan's finish never moves later
+    sc = load_scenario(SCENARIOS / "two_drones.yaml").with_updates(forecast=ForecastSection(mode="model"))
     sim = Sim(sc, batch_size=6)
     pol = LookaheadPlanner()
     sim.reset(seeds=list(range(6)))
@@ -140,14 +142,16 @@ def test_two_drones_promise_never_slips_and_batching_does_not_matter() -> None:
     assert a == sim.t.tolist()
 
 
-def test_two_drones_beats_frontier() -> None:
-    # seeds 0..19: frontier 48.5 steps on average, frontier-rollout 40.4 (bound 35)
-    sc = load_scenario(SCENARIOS / "two_drones.yaml")
+@pytest.mark.parametrize(("mode", "gain"), [("model", 4.0), ("noisy", 1.5)])
+def test_two_drones_beats_frontier(mode: str, gain: float) -> None:
+    # seeds 0..19, bound 35: model forecast (exact wind) frontier 48.5 steps, frontier-rollout 40.4;
+    # noisy forecast (the default: the wind errs by σ 15° and 20 %) frontier 48.95, frontier-rollout 46.15
+    sc = load_scenario(SCENARIOS / "two_drones.yaml").with_updates(forecast=ForecastSection(mode=mode))
     ours = rollout(sc, get_planner("frontier-rollout"), episodes=20)
     base = rollout(sc, FrontierPlanner(), episodes=20)
     assert all(m.completed for m in ours)
     s = np.array([m.steps for m in ours])
-    assert s.mean() <= np.mean([m.steps for m in base]) - 4
+    assert s.mean() <= np.mean([m.steps for m in base]) - gain
     assert s.min() >= 35
 
 
@@ -157,8 +161,10 @@ def test_shadow_free_and_probabilistic_forecasts_complete() -> None:
     assert m.completed and m.steps <= 37  # frontier: 38, bound 35
     # grid obstacles (a random walk): the forecast is read for 4 steps and taken as clear after
     grid = load_scenario(SCENARIOS / "study_6x6_moving_2drones.yaml")
-    ms = rollout(grid, LookaheadPlanner(), episodes=20)
-    assert all(m.completed and m.shadow_hits == 0 for m in ms)
+    assert all(m.completed for m in rollout(grid, LookaheadPlanner(), episodes=20))
+    # with the labelled one-step oracle the next obstacle cells are known: never a move into one
+    oracle = grid.with_updates(forecast=ForecastSection(mode="oracle", oracle_steps=1))
+    assert all(m.completed and m.shadow_hits == 0 for m in rollout(oracle, LookaheadPlanner(), episodes=20))
 
 
 def test_registered() -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from farmcover.config import CloudsSection, FieldSection, FleetSection, InlineGrid, Scenario
+from farmcover.config import CloudsSection, FieldSection, FleetSection, ForecastSection, InlineGrid, Scenario
 from farmcover.errors import PlanningError
 from farmcover.planners import PLANNER_NAMES, get_planner
 from farmcover.sim import Sim
@@ -56,7 +56,12 @@ def test_moving_obstacles_completes(name: str) -> None:
     sim = Sim(sc, batch_size=3)
     run(sim, get_planner(name), [0, 1, 2])
     assert (sim.n_covered == sim.n_free).all()
-    assert (sim.shadow_hits == 0).all()  # the first forecast step is exact: never flies into an obstacle
+    # the labelled one-step oracle shows where the obstacles go next: then no move runs into one
+    oracle = Sim(sc.with_updates(forecast=ForecastSection(mode="oracle", oracle_steps=1)), batch_size=3)
+    run(oracle, get_planner(name), [0, 1, 2])
+    assert (oracle.n_covered == oracle.n_free).all()
+    if name not in ("survey", "sampled-rollout"):  # these two read no forecast
+        assert (oracle.shadow_hits == 0).all()
 
 
 def test_partial_reset_keeps_other_envs() -> None:
