@@ -13,6 +13,9 @@ clouds:
   model: grid
   count: 3
   move_every: 2
+# the study's memory task: the one-step forecast it gave its agent, the next obstacle cells, which are
+# a draw that has not yet taken effect: a labelled oracle (docs/simulation.md)
+forecast: {mode: oracle, oracle_steps: 1}
 rewards: {new_cell: 10, collision: -1, revisit: -0.1}
 observation:
   preset: study_memory

@@ -15,6 +15,8 @@ clouds:
   model: grid
   count: 3
   move_every: 2
+# the study's information: each decision sees where the obstacles are now, nothing of where they go
+forecast: {mode: none}
 rewards: {new_cell: 10, collision: -1, revisit: -0.1}
 observation:
   preset: study

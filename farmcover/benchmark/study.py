@@ -8,13 +8,18 @@ Tasks (scenario files under ``scenarios/``):
 
 ``static``  ``study_6x6_static.yaml``: three static shadows that can never be covered (33 coverable
             cells, lower bound 32; the layout admits a 32-step Hamiltonian path).
-``moving``  ``study_6x6_moving.yaml``: K = 3 moving obstacles, ``study`` observations.
-``memory``  ``study_6x6_memory.yaml``: the same task, ``study_memory`` observations (one-step forecast).
-``guided``  ``study_6x6_guided.yaml``: the same task, ``study_guided`` observations (STC guidance).
+``moving``  ``study_6x6_moving.yaml``: K = 3 moving obstacles; ``forecast: none`` (decisions see where the
+            obstacles are now, nothing of where they go: the study's information).
+``memory``  ``study_6x6_memory.yaml``: the same episodes with the one-step forecast the study gave its
+            memory agent: ``forecast: oracle`` with ``oracle_steps: 1``, labelled ``oracle-1``.
+``guided``  ``study_6x6_guided.yaml``: the same task and information as ``moving``, ``study_guided``
+            observations (STC guidance).
 
-``memory`` and ``guided`` change only what a learned policy observes: the simulator, its random streams
-and so every episode are those of ``moving``, and planners (which read the simulator) play them exactly as
-they play ``moving``. Their planner rows are therefore measured once, on ``moving``.
+The three moving tasks share the simulator, its random streams and so every episode. ``guided`` changes
+only what a learned policy observes, so its planner rows are those of ``moving``; ``memory`` changes the
+information, so its planners are played again under it. ``moving`` is also played under ``forecast:
+model`` (the walk's statistics from the obstacles' cells now): rows ``NAME [model]``. Every row carries the
+forecast it was played under (``forecast``).
 
 Every method plays the same episodes: episode ``e`` is reset with seed ``seed + e``
 (:func:`farmcover.evaluate.rollout`). Learned policies come from ``<policy_dir>/<scenario stem>/model.zip``
@@ -62,7 +67,14 @@ STUDY_VARIANTS: dict[str, dict[str, str]] = {
     },
 }
 #: tasks whose planner rows are measured on another task's episodes (identical simulator and seeds)
-PLANNERS_FROM: dict[str, str] = {"memory": "moving", "guided": "moving"}
+PLANNERS_FROM: dict[str, str] = {"guided": "moving"}
+#: tasks also played under other forecast modes: task -> modes (rows ``NAME [mode]``)
+FORECAST_VARIANTS: dict[str, tuple[str, ...]] = {"moving": ("model",)}
+#: planners not played on the multi-drone tasks: ``sampled-rollout`` scores 5^k joint first moves (or a
+#: sweep of 5 per drone) on every sampled future, seconds per episode on the 16×16 grids
+MULTI_SKIP: tuple[str, ...] = ("sampled-rollout",)
+#: planners that read no forecast on the ``grid`` model: one measurement serves every forecast mode
+FORECAST_BLIND: tuple[str, ...] = ("sampled-rollout",)
 
 #: multi-drone scenario stems
 MULTI_TASKS: tuple[str, ...] = (
@@ -138,6 +150,35 @@ def evaluate_method(
     t0 = time.perf_counter()
     eps = rollout(scenario, policy, episodes, seed=seed, batch=min(batch, episodes), grid=grid)
     return _row(summarize(eps), time.perf_counter() - t0)
+
+
+def _own(rows: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """The rows played under the task's own forecast (not the ``NAME [mode]`` variants)."""
+    return {n: r for n, r in rows.items() if "[" not in n}
+
+
+def _forecast_label(sc: Any) -> str:
+    return str(sc.forecast.label(sc.clouds.model))
+
+
+def _blind_copy(study: dict[str, Any], name: str, sc: Any) -> dict[str, Any] | None:
+    """A forecast-blind planner's row of an earlier task with the same episodes (grid model only)."""
+    if name not in FORECAST_BLIND or sc.clouds.model != "grid":
+        return None
+    for done in study.values():
+        row = done["rows"].get(name)
+        if row is not None and done.get("episodes_key") == _episodes_key(sc):
+            return dict(row)
+    return None
+
+
+def _episodes_key(sc: Any) -> str:
+    """What makes two scenarios play the same episodes for a planner: all but observation, forecast,
+    training and evaluation settings."""
+    data = sc.model_dump(mode="json")
+    for key in ("observation", "forecast", "training", "evaluation", "name", "description"):
+        data.pop(key, None)
+    return str(sorted(data.items()))
 
 
 def _policy_for(policy_dir: Path | None, stem: str) -> Path | None:
@@ -222,25 +263,45 @@ def run_study(
             p_sc = sc if p_stem == stem else load_scenario(p_path)
             rows[row_name] = evaluate_method(p_sc, "ppo", episodes, seed, policy_path=pol)
             rows[row_name]["policy"] = str(pol)
+            rows[row_name]["forecast"] = _forecast_label(p_sc)
             say(_line(task, row_name, rows[row_name]))
         source = PLANNERS_FROM.get(task)
         if source is None or source not in chosen:
             for n in names:
-                rows[n] = evaluate_method(sc, n, episodes, seed)
+                rows[n] = _blind_copy(study, n, sc) or evaluate_method(sc, n, episodes, seed)
+                rows[n]["forecast"] = _forecast_label(sc)
                 say(_line(task, n, rows[n]))
             planners_on = task
         else:
             for n in names:
                 rows[n] = dict(study[source]["rows"][n])
             planners_on = source
+        for mode in FORECAST_VARIANTS.get(task, ()):
+            v_sc = sc.with_updates(forecast=sc.forecast.model_copy(update={"mode": mode}))
+            pol = _policy_for(pdir, stem)
+            if pol is not None:
+                key = f"ppo [{mode}]"
+                rows[key] = evaluate_method(v_sc, "ppo", episodes, seed, policy_path=pol)
+                rows[key].update(policy=str(pol), forecast=mode)
+                say(_line(task, key, rows[key]))
+            for n in names:
+                key = f"{n} [{mode}]"
+                if n in FORECAST_BLIND and n in rows:
+                    rows[key] = dict(rows[n])
+                else:
+                    rows[key] = evaluate_method(v_sc, n, episodes, seed)
+                rows[key]["forecast"] = mode
+                say(_line(task, key, rows[key]))
         study[task] = {
             "scenario": str(path),
             "scenario_digest": sc.digest(),
+            "forecast": _forecast_label(sc),
+            "episodes_key": _episodes_key(sc),
             "published": STUDY_PUBLISHED[task],
             "planners_measured_on": planners_on,
             "rows": rows,
-            "best": best_row(rows),
-            "best_learned": best_row(rows, learned=True),
+            "best": best_row(_own(rows)),
+            "best_learned": best_row(_own(rows), learned=True),
         }
 
     multi_out: dict[str, Any] = {}
@@ -255,6 +316,8 @@ def run_study(
                 rows["ppo"] = evaluate_method(sc, "ppo", m_eps, seed, policy_path=pol)
                 say(_line(stem, "ppo", rows["ppo"]))
             for n in names:
+                if n in MULTI_SKIP:
+                    continue
                 rows[n] = evaluate_method(sc, n, m_eps, seed)
                 say(_line(stem, n, rows[n]))
             best = best_row(rows)
@@ -339,7 +402,7 @@ def _fmt(v: Any, nd: int = 2) -> str:
 
 def _line(task: str, name: str, r: dict[str, Any]) -> str:
     return (
-        f"{task:28s} {name:14s} completion {r['completion_rate']:.3f}  mean {_fmt(r['steps_mean'])}  "
+        f"{task:28s} {name:24s} completion {r['completion_rate']:.3f}  mean {_fmt(r['steps_mean'])}  "
         f"min {_fmt(r['steps_min'])}  max {_fmt(r['steps_max'])}  std {_fmt(r['steps_std'])}  "
         f"({r['wall_s']:.1f} s)"
     )
@@ -360,18 +423,19 @@ def results_markdown(results: dict[str, Any]) -> str:
                 f"Planner rows: the `{t['planners_measured_on']}` episodes (same simulator and seeds)."
             )
             out.append("")
-        out.append("| method | completion | mean | min | max | std | mean / LB |")
-        out.append("| --- | --- | --- | --- | --- | --- | --- |")
+        out.append("| method | forecast | completion | mean | min | max | std | mean / LB | refused moves |")
+        out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
         out.append(
-            f"| study (published) | – | {pub['mean']:.3f} | {pub['min']} | {pub['max']} | "
-            f"{pub['std']:.3f} | – |"
+            f"| study (published) | – | – | {pub['mean']:.3f} | {pub['min']} | {pub['max']} | "
+            f"{pub['std']:.3f} | – | – |"
         )
         for name, r in t["rows"].items():
             label = f"**{name}**" if name == t["best"] else name
             out.append(
-                f"| {label} | {r['completion_rate'] * 100:.1f} % | {_fmt(r['steps_mean'], 3)} | "
-                f"{_fmt(r['steps_min'])} | {_fmt(r['steps_max'])} | {_fmt(r['steps_std'], 3)} | "
-                f"{_fmt(r['ratio_to_lower_bound_mean'], 3)} |"
+                f"| {label} | {r.get('forecast', '–')} | {r['completion_rate'] * 100:.1f} % | "
+                f"{_fmt(r['steps_mean'], 3)} | {_fmt(r['steps_min'])} | {_fmt(r['steps_max'])} | "
+                f"{_fmt(r['steps_std'], 3)} | {_fmt(r['ratio_to_lower_bound_mean'], 3)} | "
+                f"{_fmt(r.get('collisions_mean'), 3)} |"
             )
         out.append("")
     if results["multi"]:

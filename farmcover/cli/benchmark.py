@@ -72,6 +72,9 @@ def study(
     multi_episodes: int | None = typer.Option(
         None, "--multi-episodes", min=1, help="Episodes per multi-drone row (default --episodes)."
     ),
+    tasks: str | None = typer.Option(
+        None, "--tasks", help="Comma-separated study tasks: static, moving, memory, guided (default all)."
+    ),
 ) -> None:
     """The source study's 6×6 experiments (Table 4.1) beside every planner and the shipped policies."""
     from farmcover.benchmark.study import results_markdown, run_study, write_results
@@ -84,6 +87,7 @@ def study(
         seed,
         planners=_planner_list(planners),
         policy_dir=policy_dir,
+        tasks=_planner_list(tasks),
         multi=multi,
         multi_episodes=multi_episodes,
         progress=say,

@@ -63,18 +63,24 @@ def test_static_task_is_deterministic_and_near_optimal() -> None:
     assert rows["frontier"]["steps_mean"] <= 1.05 * 32
 
 
-def test_memory_and_guided_reuse_moving_episodes() -> None:
-    r = run_study(6, 0, planners=["frontier"], tasks=["moving", "memory"], multi=False, policy_dir=None)
-    assert r["study"]["memory"]["planners_measured_on"] == "moving"
-    assert r["study"]["memory"]["rows"]["frontier"] == r["study"]["moving"]["rows"]["frontier"]
-    # and the claim behind it: the memory scenario's simulator plays the very same episodes
-    alone = run_study(6, 0, planners=["frontier"], tasks=["memory"], multi=False, policy_dir=None)
-    a, b = alone["study"]["memory"]["rows"]["frontier"], r["study"]["moving"]["rows"]["frontier"]
-    assert (a["steps_mean"], a["steps_max"], a["steps_std"]) == (
-        b["steps_mean"],
-        b["steps_max"],
-        b["steps_std"],
-    )
+def test_guided_reuses_moving_rows_and_memory_plays_its_own_information() -> None:
+    r = run_study(
+        6, 0, planners=["frontier", "sampled-rollout"], tasks=["moving", "memory", "guided"], multi=False,
+        policy_dir=None,
+    )  # fmt: skip
+    moving, memory, guided = (r["study"][t] for t in ("moving", "memory", "guided"))
+    assert guided["planners_measured_on"] == "moving"
+    assert guided["rows"]["frontier"] == moving["rows"]["frontier"]
+    # memory's information is the labelled one-step oracle: its planners play again, under it
+    assert memory["planners_measured_on"] == "memory"
+    assert (moving["forecast"], memory["forecast"]) == ("none", "oracle-1")
+    assert memory["rows"]["frontier"]["forecast"] == "oracle-1"
+    assert memory["rows"]["frontier"]["collisions_mean"] == 0.0  # it sees the next obstacle cells
+    # the same episodes: a planner that reads no forecast plays them step for step alike
+    assert memory["rows"]["sampled-rollout"]["steps_mean"] == moving["rows"]["sampled-rollout"]["steps_mean"]
+    # moving is also played under the model forecast, rows labelled with it, and best is its own
+    assert moving["rows"]["frontier [model]"]["forecast"] == "model"
+    assert "[" not in moving["best"]
 
 
 def test_bad_arguments_are_farmcover_errors() -> None:
@@ -92,7 +98,8 @@ def test_markdown_and_files(tmp_path: Path) -> None:
         policy_dir=tmp_path,
     )  # fmt: skip
     md = study.results_markdown(r)
-    assert "| study (published) | – | 65.147 | 37 | 205 | 21.314 | – |" in md
+    assert "| study (published) | – | – | 65.147 | 37 | 205 | 21.314 | – | – |" in md
+    assert "| frontier [model] | model | 100.0 % |" in md
     assert "| study_6x6_moving_2drones | 2 | 17 | **frontier** |" in md
     paths = study.write_results(r, tmp_path / "out")
     assert [p.name for p in paths] == ["study.json", "study.md"]
