@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from farmcover.errors import ExportError
 from farmcover.field.grid import FieldGrid
-from farmcover.flight.legs import straight_legs
+from farmcover.flight.legs import mission_waypoints
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -125,11 +125,8 @@ def collapse_path(cells: IntArray) -> tuple[IntArray, IntArray]:
     Returns:
         ``(waypoints int64[M, 2], waits int64[M])``.
     """
-    unique, waits = merge_waits(cells)
-    keep = np.zeros(unique.shape[0], dtype=bool)
-    keep[straight_legs(unique)] = True
-    keep |= waits > 0
-    return unique[keep], waits[keep]
+    index, waits = mission_waypoints(cells)
+    return cells[index], waits
 
 
 def mission_from_path(

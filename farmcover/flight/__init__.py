@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from farmcover.flight.config import AIRFRAMES, AirframeSpec, FlightSection
 from farmcover.flight.kinematics import FlightReport, check_battery, fly, shortest_sortie
-from farmcover.flight.legs import cells_to_xy, straight_legs, turn_angles_deg
+from farmcover.flight.legs import cells_to_xy, mission_waypoints, straight_legs, turn_angles_deg
 from farmcover.flight.power import PowerModel
 
 __all__ = [
@@ -24,6 +24,7 @@ __all__ = [
     "cells_to_xy",
     "check_battery",
     "fly",
+    "mission_waypoints",
     "shortest_sortie",
     "straight_legs",
     "turn_angles_deg",

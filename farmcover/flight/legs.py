@@ -8,6 +8,8 @@ passes over every cell centre of the path, in order::
     (0,0) (0,1) (0,2) (1,2) (2,2)   ->   (0,0) (0,2) (2,2)
 
 A path that reverses (``(0,0) (0,1) (0,0)``) keeps the reversal cell: it is a 180° turn.
+:func:`mission_waypoints` also keeps the cells where the drone waits, with the number of steps it waits
+there (the holds of a mission flown from a rolled-out trajectory).
 """
 
 from __future__ import annotations
@@ -44,6 +46,33 @@ def straight_legs(path: object) -> IntArray:
         d = np.diff(unique, axis=0)
         keep[1:-1] = (d[1:] != d[:-1]).any(axis=1)
     return starts[keep]
+
+
+def mission_waypoints(path: object) -> tuple[IntArray, IntArray]:
+    """Waypoints of a cell path flown as a mission, and the wait steps at each.
+
+    A waypoint is a cell :func:`straight_legs` keeps (first, last, heading change) or a cell where the drone
+    waits (stays one or more steps). Each waypoint is named by the index of its first occurrence in ``path``;
+    its waits are the extra steps spent there before moving on (a hold of ``waits × step time``).
+
+    >>> idx, waits = mission_waypoints([(0, 0), (0, 1), (0, 1), (0, 2), (1, 2)])
+    >>> idx.tolist(), waits.tolist()
+    ([0, 1, 3, 4], [0, 1, 0, 0])
+
+    Returns:
+        ``(index int64[M], waits int64[M])``; both empty for an empty path.
+    """
+    cells = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    n = cells.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    moved = np.ones(n, dtype=bool)
+    moved[1:] = (np.diff(cells, axis=0) != 0).any(axis=1)
+    starts = np.flatnonzero(moved)  # first index of each run of equal cells
+    waits = np.diff(np.append(starts, n)) - 1
+    keep = waits > 0
+    keep[np.searchsorted(starts, straight_legs(cells))] = True
+    return starts[keep].astype(np.int64), waits[keep].astype(np.int64)
 
 
 def cells_to_xy(cells: IntArray, cell_size_m: float) -> FloatArray:

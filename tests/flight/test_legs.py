@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from farmcover.flight.legs import cells_to_xy, straight_legs, turn_angles_deg
+from farmcover.flight.legs import cells_to_xy, mission_waypoints, straight_legs, turn_angles_deg
 
 MOVES = {"N": (-1, 0), "S": (1, 0), "E": (0, 1), "W": (0, -1), "stay": (0, 0)}
 
@@ -74,3 +74,25 @@ def test_polyline_passes_every_cell_centre_in_order(moves: list[str]) -> None:
     assert _on_polyline_in_order(cells_to_xy(path, 10.0), poly)
     # no waypoint is redundant: every interior one is a heading change
     assert (turn_angles_deg(poly) > 0).all()
+
+
+def test_mission_waypoints_keep_waits_with_their_steps() -> None:
+    # east, wait 2 steps at (0, 1) (no turn there), east, south: waypoints (0,0) (0,1) (0,2) (1,2)
+    path = [(0, 0), (0, 1), (0, 1), (0, 1), (0, 2), (1, 2)]
+    idx, waits = mission_waypoints(path)
+    assert idx.tolist() == [0, 1, 4, 5]
+    assert waits.tolist() == [0, 2, 0, 0]
+    idx, waits = mission_waypoints([(2, 2), (2, 2), (2, 2)])
+    assert (idx.tolist(), waits.tolist()) == ([0], [2])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.sampled_from(list(MOVES)), min_size=0, max_size=40))
+def test_mission_waypoints_are_the_straight_legs_plus_the_waits(moves: list[str]) -> None:
+    path = _walk((5, 5), moves)
+    idx, waits = mission_waypoints(path)
+    assert set(straight_legs(path).tolist()) <= set(idx.tolist())
+    assert (np.diff(idx) > 0).all()
+    # every step is a move or a wait at a waypoint
+    assert int(waits.sum()) == len(moves) - int((np.abs(np.diff(path, axis=0)).sum(axis=1) > 0).sum())
+    assert (waits[~np.isin(idx, straight_legs(path))] > 0).all()
