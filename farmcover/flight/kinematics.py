@@ -134,14 +134,21 @@ def _profile(
     return [p for p in phases if p[0] > 0]
 
 
-def _phase_energy_wh(
-    power: PowerModel, track: FloatArray, wind: FloatArray, duration: float, v0: float, v1: float
+def _phases_energy_wh(
+    power: PowerModel, wind: FloatArray, phases: list[tuple[float, float, float, float, float]]
 ) -> float:
-    """Energy of a phase whose ground speed changes linearly from ``v0`` to ``v1`` along ``track``."""
-    v = v0 + (v1 - v0) * _GL_X
-    air = np.hypot(v * track[0] - wind[0], v * track[1] - wind[1])
-    mean_w = float(_GL_W @ np.asarray(power.power_w(air)))
-    return energy_wh(mean_w, duration)
+    """Energy of phases ``(track x, track y, duration, v0, v1)``, ground speed linear from ``v0`` to ``v1``.
+
+    3-point Gauss-Legendre per phase, every phase in one call of the power model: one call per phase made
+    :func:`fly` 2.6 times slower (1.45 against 0.56 ms a mission on 300 random grid missions).
+    """
+    if not phases:
+        return 0.0
+    p = np.array(phases)  # [P, 5]
+    v = p[:, 3:4] + (p[:, 4:5] - p[:, 3:4]) * _GL_X  # [P, 3] ground speeds at the nodes
+    air = np.hypot(v * p[:, 0:1] - wind[0], v * p[:, 1:2] - wind[1])
+    mean_w = np.asarray(power.power_w(air)) @ _GL_W
+    return float(mean_w @ p[:, 2]) / 3600.0
 
 
 def fly(
@@ -226,23 +233,28 @@ def fly(
             v_out[i - 1] = v_in[i]
 
     survey_s = return_s = 0.0
-    energy = 0.0
+    phases: list[tuple[float, float, float, float, float]] = []  # (track x, track y, duration, v0, v1)
+    arcs: list[tuple[float, float]] = []  # (speed, duration) of each curved turn
     for i in range(n):
         t_leg = 0.0
         for dur, a, b in _profile(
             straight[i], v_in[i], v_out[i], cruise[i], flight.accel_mps2, flight.decel_mps2
         ):
             t_leg += dur
-            energy += _phase_energy_wh(power, tracks[i], wind, dur, a, b)
+            phases.append((float(tracks[i, 0]), float(tracks[i, 1]), dur, a, b))
         if i < n - 1 and arc_len[i] > 0:
             v = max(v_out[i], MIN_TURN_SPEED_MPS)
             t_arc = arc_len[i] / v
             t_leg += t_arc
-            energy += energy_wh(float(power.power_w(v)), t_arc)
+            arcs.append((v, t_arc))
         if ends[i] == survey_points:
             return_s += t_leg
         else:
             survey_s += t_leg
+    energy = _phases_energy_wh(power, wind, phases)
+    if arcs:
+        v_arc, t_arc = np.array(arcs).T
+        energy += float(np.asarray(power.power_w(v_arc)) @ t_arc) / 3600.0
     hover_w = float(power.power_w(float(np.hypot(*wind))))
     survey_s += float(holds.sum())
     energy += energy_wh(hover_w, float(holds.sum()))
