@@ -9,16 +9,39 @@ Definitions (one episode, ``k`` drones, ``F`` free cells):
 - ``revisits``: moves onto cells already entered; ``collisions``: refused moves (boundary, blocked cell,
   shadow); ``shadow_hits``: refused moves into shadow; ``drone_collisions``: moves refused because another
   drone held the cell. All are totals over the drones.
+- ``flight_time_s``, ``energy_wh``, ``turns``: each drone's recorded cell path flown as a mission through
+  the flight model (:func:`farmcover.flight.fly`, the scenario's ``fleet.flight`` or the ``mavic3m``
+  preset), as ``farmcover plan`` flies a rolled-out episode: waypoints where the heading changes or the
+  drone waits (:func:`farmcover.flight.mission_waypoints`); a wait of ``n`` steps is a hold of
+  ``n · cell_size_m / speed_mps`` seconds at hover power (in wind, the power of holding station); waits
+  after the drone's last move are dropped (it returns to launch); then climb, survey, return and descent.
+  ``flight_time_s`` is the fleet's makespan (the slowest drone), ``energy_wh`` and ``turns`` are totals
+  over the drones; all three are ``None`` when the flight model refuses the scenario (``fleet.speed_mps``
+  above the airframe's ``max_speed_mps``, or a wind that leaves no headway) or the rollout was asked not
+  to fly.
 
-Aggregates: step statistics (mean, min, max, population std) and the ratio use the completed episodes
-only (``None`` when there are none); everything else averages all episodes.
+Aggregates: step statistics (mean, min, max, population std), the ratio and the flight statistics use the
+completed episodes only (``None`` when there are none); everything else averages all episodes.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from farmcover.errors import ScenarioError
+from farmcover.flight.config import FlightSection
+from farmcover.flight.kinematics import FlightReport, fly
+from farmcover.flight.legs import mission_waypoints
+
+if TYPE_CHECKING:
+    from farmcover.config import Scenario
+    from farmcover.field.grid import FieldGrid
 
 
 @dataclass(frozen=True)
@@ -36,6 +59,9 @@ class EpisodeMetrics:
     drone_collisions: int
     reward: float
     wall_s: float
+    flight_time_s: float | None = None
+    energy_wh: float | None = None
+    turns: int | None = None
 
     @property
     def ratio(self) -> float:
@@ -46,6 +72,71 @@ class EpisodeMetrics:
         d = asdict(self)
         d["ratio"] = self.ratio
         return d
+
+
+@dataclass(frozen=True)
+class FleetFlight:
+    """The flight model's verdict on one episode of the fleet.
+
+    Attributes:
+        time_s: makespan, takeoff to the last landing (the slowest drone's mission time).
+        energy_wh: energy of all drones together.
+        turns: turn points of all drones together.
+        drones: each drone's report.
+    """
+
+    time_s: float
+    energy_wh: float
+    turns: int
+    drones: tuple[FlightReport, ...]
+
+
+def drone_flight(
+    path: NDArray[np.integer[Any]], grid: FieldGrid, scenario: Scenario, flight: FlightSection | None = None
+) -> FlightReport:
+    """One drone's recorded cell path flown as a mission (see the module docstring).
+
+    Args:
+        path: ``int[T + 1, 2]`` cells ``[row, col]`` after each step, the start cell first.
+        grid: the field grid (cell centres in metres from :meth:`FieldGrid.cell_to_xy`).
+        scenario: altitude (``Scenario.altitude_m``) and cruise airspeed (``fleet.speed_mps``).
+        flight: the flight model; the scenario's ``fleet.flight``, else the ``mavic3m`` preset, when omitted.
+
+    Raises:
+        ScenarioError: the flight model cannot fly the scenario's speed or wind.
+    """
+    model = flight if flight is not None else scenario.fleet.flight or FlightSection()
+    speed = scenario.fleet.speed_mps
+    index, waits = mission_waypoints(path)
+    waits[-1] = 0  # after its last move the drone returns to launch instead of hovering
+    cells = np.asarray(path)[index]
+    x, y = grid.cell_to_xy(cells[:, 0], cells[:, 1])
+    xy = np.column_stack([np.atleast_1d(x), np.atleast_1d(y)])
+    hold_s = waits.astype(np.float64) * (grid.cell_size_m / speed)
+    return fly(xy, hold_s, scenario.altitude_m, speed, model)
+
+
+def fleet_flight(
+    paths: Sequence[NDArray[np.integer[Any]]], grid: FieldGrid, scenario: Scenario
+) -> FleetFlight | None:
+    """Every drone's path flown (:func:`drone_flight`); ``None`` when the flight model refuses the scenario.
+
+    Args:
+        paths: one ``int[T + 1, 2]`` cell path per drone, the start cell first.
+        grid: the field grid.
+        scenario: altitude, speed and ``fleet.flight``.
+    """
+    model = scenario.fleet.flight or FlightSection()
+    try:
+        reports = tuple(drone_flight(p, grid, scenario, model) for p in paths)
+    except ScenarioError:
+        return None
+    return FleetFlight(
+        time_s=max(r.time_s for r in reports),
+        energy_wh=sum(r.energy_wh for r in reports),
+        turns=sum(r.turns for r in reports),
+        drones=reports,
+    )
 
 
 def _mean(values: list[float]) -> float | None:
@@ -76,5 +167,12 @@ def summarize(episodes: list[EpisodeMetrics]) -> dict[str, Any]:
         "drone_collisions_mean": _mean([float(e.drone_collisions) for e in episodes]),
         "reward_mean": _mean([e.reward for e in episodes]),
         "steps_all_mean": _mean([float(e.steps) for e in episodes]),
+        "flight_time_s_mean": _mean([e.flight_time_s for e in done if e.flight_time_s is not None]),
+        "flight_time_s_max": max(
+            (e.flight_time_s for e in done if e.flight_time_s is not None), default=None
+        ),
+        "energy_wh_mean": _mean([e.energy_wh for e in done if e.energy_wh is not None]),
+        "energy_wh_max": max((e.energy_wh for e in done if e.energy_wh is not None), default=None),
+        "turns_mean": _mean([float(e.turns) for e in done if e.turns is not None]),
         "wall_s_per_episode": _mean([e.wall_s for e in episodes]),
     }

@@ -1,4 +1,9 @@
-"""Batched rollouts of a policy on fixed seeds."""
+"""Batched rollouts of a policy on fixed seeds.
+
+Each step appends a copy of the drones' cells (``int32[B, k, 2]``) to the wave's trace; after the wave every
+drone's path is flown through the flight model (:func:`farmcover.evaluate.metrics.fleet_flight`). Episode
+``wall_s`` times the stepping loop only, not the flight model.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from farmcover.config import CloudsSection, Scenario, coerce_scenario
-from farmcover.evaluate.metrics import EpisodeMetrics
+from farmcover.evaluate.metrics import EpisodeMetrics, fleet_flight
 
 
 def rollout(
@@ -22,6 +27,7 @@ def rollout(
     grid: Any = None,
     clouds: CloudsSection | None = None,
     sim: Any = None,
+    flight: bool = True,
 ) -> list[EpisodeMetrics]:
     """Play ``episodes`` episodes with ``policy``; episode ``e`` uses seed ``seed + e``.
 
@@ -34,6 +40,8 @@ def rollout(
         grid: the field grid (built from the scenario when omitted).
         clouds: clouds replacing the scenario's (curriculum stages).
         sim: a Sim to reuse (its batch size sets the wave size); built when omitted.
+        flight: record the drones' paths and fly them through the flight model (``flight_time_s``,
+            ``energy_wh``, ``turns``); False leaves those ``None``.
 
     Returns:
         One :class:`EpisodeMetrics` per episode, in seed order.
@@ -56,14 +64,22 @@ def rollout(
         active = np.zeros(B, dtype=bool)
         active[:n] = True
         reward = np.zeros(B, dtype=np.float64)
+        trace: list[np.ndarray] = [sim.pos.astype(np.int32)] if flight else []
         t0 = time.perf_counter()
         # envs beyond n (last wave) are left done so the sim freezes them
         while not sim.done[active].all():
             actions = np.asarray(policy.act(sim), dtype=np.int64)
             res = sim.step(actions)
             reward += res.rewards.sum(axis=1)
+            if flight:
+                trace.append(sim.pos.astype(np.int32))  # a copy: [B, k, 2] cells after this step
         wall = (time.perf_counter() - t0) / n
+        cells = np.stack(trace) if flight else None  # [T + 1, B, k, 2]; env b's path is cells[: t[b] + 1, b]
         for b in range(n):
+            fleet = None
+            if cells is not None:
+                end = int(sim.t[b]) + 1
+                fleet = fleet_flight([cells[:end, b, i] for i in range(sim.k)], sim.grid, sim.scenario)
             out.append(
                 EpisodeMetrics(
                     seed=seeds[b],
@@ -77,6 +93,9 @@ def rollout(
                     drone_collisions=int(sim.drone_collisions[b].sum()),
                     reward=float(reward[b]),
                     wall_s=wall,
+                    flight_time_s=None if fleet is None else fleet.time_s,
+                    energy_wh=None if fleet is None else fleet.energy_wh,
+                    turns=None if fleet is None else fleet.turns,
                 )
             )
     return out
