@@ -80,7 +80,7 @@ def evaluate(
     ),
     gif: Path | None = typer.Option(None, "--gif", help="Also write the first episode as an animated GIF."),
 ) -> None:
-    """Evaluate a planner or a trained policy on fixed seeds: steps to full coverage, completion, revisits."""
+    """Evaluate a planner or a trained policy on fixed seeds: steps to full coverage, flight time, energy."""
     from farmcover.config import load_scenario
     from farmcover.errors import ScenarioError
     from farmcover.planners import PLANNER_NAMES
