@@ -24,13 +24,22 @@ def train(
     vec: str | None = typer.Option(
         None, "--vec", help="native (batched VecEnv) or supersuit (PettingZoo route)."
     ),
-    no_progress: bool = typer.Option(False, "--no-progress", help="No progress bar."),
+    no_progress: bool = typer.Option(
+        False, "--no-progress", help="No progress (neither bars nor periodic lines)."
+    ),
+    progress_every: float = typer.Option(
+        15.0,
+        "--progress-every",
+        min=0.1,
+        help="Seconds between progress lines when stdout or stderr is not a terminal.",
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print the run summary as one JSON object."),
 ) -> None:
     """Train one PPO policy shared by all drones; checkpoints, metrics and the final model go to --out."""
     from farmcover.errors import ScenarioError
     from farmcover.train import TrainingInterrupted
     from farmcover.train import train as run_training
+    from farmcover.train.progress import Progress
 
     if vec not in (None, "native", "supersuit"):
         raise ScenarioError(f"--vec: expected 'native' or 'supersuit' (got {vec!r})")
@@ -45,7 +54,7 @@ def train(
             seed=seed,
             resume=resume,
             vec=vec,  # type: ignore[arg-type]
-            progress=not no_progress,
+            progress=Progress(enabled=not no_progress, interval_s=progress_every),
         )
     except TrainingInterrupted as exc:
         typer.echo(f"error: {exc}", err=True)
@@ -60,6 +69,7 @@ def train(
             "resumed_from": result.resumed_from,
             "evaluation": result.evaluation,
             "imitation": result.imitation,
+            "phases_s": result.phases_s,
         }
         typer.echo(json.dumps(summary))
 

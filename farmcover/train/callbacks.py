@@ -34,8 +34,11 @@ METRICS_COLUMNS = [
 
 
 class MetricsLog:
-    """Append-only ``metrics.csv`` (one row per PPO update); flushed after every row so a killed run keeps
-    it."""
+    """Append-only ``metrics.csv``; flushed after every row so a killed run keeps it.
+
+    One row per PPO update (the last update of a ``learn`` call included), and one at the step count where
+    the imitation warm-start ended, with the imitated policy's evaluation.
+    """
 
     def __init__(self, path: Path) -> None:
         self.path = path
@@ -65,10 +68,13 @@ def _fmt(value: Any) -> str:
 class RunCallback(BaseCallback):
     """Everything a run does between PPO updates.
 
-    Checkpoints and evaluations happen at the start of a rollout (right after an update), when the step count
-    has crossed the next multiple of ``checkpoint_every`` / ``eval_every``. ``stop_requested`` (set by the
-    SIGINT/SIGTERM handler) ends ``learn`` at the next step; ``advance`` is set when the stage's completion
-    threshold is met, which also ends ``learn`` so the runner can switch to the next stage.
+    A metrics row is written after every PPO update: at the start of the next rollout, and when ``learn``
+    ends (so its last update is recorded too). Evaluations go with the row when the step count has crossed
+    the next multiple of ``eval_every``; checkpoints at the start of a rollout past ``checkpoint_every``
+    (the runner checkpoints the end of ``learn`` itself). ``stop_requested`` (set by the SIGINT/SIGTERM
+    handler) ends ``learn`` at the next step; ``advance`` is set when the stage's completion threshold is
+    met, which also ends ``learn`` so the runner can switch to the next stage. ``phase`` (a progress
+    phase) is advanced by every agent-step; evaluations show their own phase of ``progress``.
     """
 
     def __init__(
@@ -101,9 +107,14 @@ class RunCallback(BaseCallback):
         self.on_checkpoint = on_checkpoint
         self.progress = progress
         self.log = log
+        self.phase: Any = None
         self.stop_requested = False
         self.advance = False
         self.last_eval: QuickEval | None = None
+        #: the step count of ``last_eval``
+        self.last_eval_steps: int | None = None
+        #: seconds spent in evaluations (the runner keeps them out of PPO's agent-steps/s)
+        self.eval_s = 0.0
         self.best_score: tuple[float, float, float] | None = best_score
         self.best_steps: int | None = None
         self._t0 = time.perf_counter()
@@ -115,10 +126,10 @@ class RunCallback(BaseCallback):
 
     def _on_training_start(self) -> None:
         steps = int(self.model.num_timesteps)
-        self._t0 = time.perf_counter()
+        # the wall clock runs from the callback's creation (the warm-start before learn() counts)
         self._start_steps = steps
         self._last_row_steps = steps
-        self._last_row_time = self._t0
+        self._last_row_time = time.perf_counter()
         self._next_ckpt = (steps // self.checkpoint_every + 1) * self.checkpoint_every
         self._next_eval = (steps // self.eval_every + 1) * self.eval_every
 
@@ -129,6 +140,18 @@ class RunCallback(BaseCallback):
         steps = int(self.model.num_timesteps)
         if steps == self._last_row_steps:
             return  # first rollout of this learn() call: nothing new to record
+        self._record(steps)
+        if steps >= self._next_ckpt:
+            self._next_ckpt = (steps // self.checkpoint_every + 1) * self.checkpoint_every
+            self.save(steps)
+
+    def _on_training_end(self) -> None:
+        steps = int(self.model.num_timesteps)
+        if steps != self._last_row_steps and not self.stop_requested:
+            self._record(steps)
+
+    def _record(self, steps: int) -> None:
+        """The metrics row of the update that ended at ``steps``, with an evaluation when one is due."""
         now = time.perf_counter()
         row: dict[str, Any] = {
             "timesteps": steps,
@@ -140,27 +163,40 @@ class RunCallback(BaseCallback):
         }
         if steps >= self._next_eval:
             self._next_eval = (steps // self.eval_every + 1) * self.eval_every
-            ev = self.evaluate()
-            row.update(
-                eval_completion_rate=ev.completion_rate,
-                eval_steps_mean=ev.steps_mean,
-                eval_coverage_mean=ev.coverage_mean,
-                eval_ratio_to_lower_bound=ev.ratio_to_lower_bound_mean,
-            )
-            self._keep_if_best(ev, steps)
-            thr = self.stage.completion_threshold
-            if not self.stage.last and thr is not None and ev.completion_rate >= thr:
-                self.log(
-                    f"stage {self.stage.name}: completion {ev.completion_rate:.2f} ≥ {thr:.2f} "
-                    f"at {steps} steps; advancing"
-                )
-                self.advance = True
+            row.update(self._evaluate_row(steps))
         self.metrics.write(row)
         self._last_row_steps = steps
         self._last_row_time = time.perf_counter()
-        if steps >= self._next_ckpt:
-            self._next_ckpt = (steps // self.checkpoint_every + 1) * self.checkpoint_every
-            self.save(steps)
+
+    def record_warm_start(self, model: Any, steps: int) -> None:
+        """The row of the imitated ``model`` (before PPO, so before ``learn`` gave the callback its model):
+        its evaluation, no episode reward yet."""
+        self.model = model
+        self.metrics.write(
+            {
+                "timesteps": steps,
+                "wall_s": round(self.wall_s(), 3),
+                "stage": self.stage.name,
+                **self._evaluate_row(steps),
+            }
+        )
+
+    def _evaluate_row(self, steps: int) -> dict[str, Any]:
+        ev = self.evaluate(steps)
+        self._keep_if_best(ev, steps)
+        thr = self.stage.completion_threshold
+        if not self.stage.last and thr is not None and ev.completion_rate >= thr:
+            self.log(
+                f"stage {self.stage.name}: completion {ev.completion_rate:.2f} ≥ {thr:.2f} "
+                f"at {steps} steps; advancing"
+            )
+            self.advance = True
+        return {
+            "eval_completion_rate": ev.completion_rate,
+            "eval_steps_mean": ev.steps_mean,
+            "eval_coverage_mean": ev.coverage_mean,
+            "eval_ratio_to_lower_bound": ev.ratio_to_lower_bound_mean,
+        }
 
     def _keep_if_best(self, ev: QuickEval, steps: int) -> None:
         """Save ``best_model.zip`` when the evaluation beats the best so far (PPO can collapse late)."""
@@ -181,16 +217,30 @@ class RunCallback(BaseCallback):
         }
         write_atomic(run_dir / "best_model.json", json.dumps(info, indent=2))
 
-    def evaluate(self) -> QuickEval:
-        ev = quick_evaluate(
-            self.scenario,
-            self.model,  # type: ignore[arg-type]
-            self.eval_episodes,
-            TRAIN_EVAL_SEED,
-            clouds=self.stage.clouds,
-        )
+    def evaluate(self, steps: int | None = None) -> QuickEval:
+        """Play ``eval_episodes`` held-out episodes of the stage with the current policy."""
+        steps = int(self.model.num_timesteps) if steps is None else steps
+        name = f"evaluation at {steps:,} steps"
+        t0 = time.perf_counter()
+        with self._phase(name, self.eval_episodes, "episodes") as phase:
+            ev = quick_evaluate(
+                self.scenario,
+                self.model,  # type: ignore[arg-type]
+                self.eval_episodes,
+                TRAIN_EVAL_SEED,
+                clouds=self.stage.clouds,
+                on_episodes=phase.update,
+            )
         self.last_eval = ev
+        self.last_eval_steps = steps
+        self.eval_s += time.perf_counter() - t0
         return ev
+
+    def _phase(self, name: str, total: int, unit: str) -> Any:
+        from farmcover.train.progress import Progress
+
+        progress = self.progress if self.progress is not None else Progress(enabled=False)
+        return progress.phase(name, total, unit)
 
     def save(self, steps: int) -> Path:
         path = save_checkpoint(self.model, self.checkpoint_dir, steps, self.keep)  # type: ignore[arg-type]
@@ -198,8 +248,8 @@ class RunCallback(BaseCallback):
         return path
 
     def _on_step(self) -> bool:
-        if self.progress is not None:
-            self.progress.update(int(self.training_env.num_envs))
+        if self.phase is not None:
+            self.phase.update(int(self.training_env.num_envs))
         return not (self.stop_requested or self.advance)
 
 

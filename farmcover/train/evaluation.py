@@ -9,6 +9,7 @@ summary.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -48,12 +49,14 @@ def quick_evaluate(
     clouds: CloudsSection | None = None,
     frames: list[np.ndarray] | None = None,
     deterministic: bool = True,
+    on_episodes: Callable[[int], None] | None = None,
 ) -> QuickEval:
     """Play ``episodes`` episodes (seeds ``seed, seed+1, ...``) and aggregate them.
 
     ``steps_mean`` and ``ratio_to_lower_bound_mean`` are over completed episodes (NaN when none completed);
     ``coverage_mean`` is the covered share of coverable cells when each episode ended. When ``frames`` is a
-    list, RGB frames of episode 0 are appended to it (needs farmcover.render).
+    list, RGB frames of episode 0 are appended to it (needs farmcover.render). ``on_episodes(n)`` is told
+    every time ``n`` more episodes have ended (a progress phase of ``episodes`` units ends at its total).
     """
     from farmcover.sim import Sim
 
@@ -84,6 +87,8 @@ def quick_evaluate(
             cov = (np.asarray(sim.covered) & np.asarray(sim.free)[None]).reshape(episodes, -1).sum(axis=1)
             coverage[ended] = cov[ended] / n_free
             finished |= ended
+            if on_episodes is not None:
+                on_episodes(int(ended.sum()))
         if finished.all():
             break
     lb = int(sim.lower_bound)

@@ -18,6 +18,13 @@ The networks are the PPO model's own (same observations, same architecture), so 
 the imitated policy with its usual objective and can improve on the teacher. All randomness comes from the
 run's seed: the environments are reset with ``seed + e`` and minibatches are shuffled by a generator made
 from it, so a run stays reproducible.
+
+When the teacher is the planner behind the observations' guidance channel (``training.imitation.planner``
+equal to ``observation.guidance_planner``, no ``planner_options``), the environments already ask that
+planner for its next actions every step to draw the channel: those actions are the labels, and the
+teacher is not asked a second time. This halves the cost of a recorded step with an expensive teacher
+(``frontier-rollout`` plays every candidate out to the end of the episode: on two_drones the warm-start
+took 236 s instead of ~130 s), and the label is exactly the move the guidance channel shows.
 """
 
 from __future__ import annotations
@@ -71,6 +78,43 @@ def _discounted_returns(rewards: np.ndarray, dones: np.ndarray, gamma: float) ->
     return out
 
 
+class SharedTeacher:
+    """The guidance planner of the environments, remembering the actions it last returned.
+
+    :class:`~farmcover.env.guidance.NextStepGuidance` asks its planner for the next actions of every
+    drone whenever the Sim has stepped or envs were reset; wrapped in this class, those actions serve as
+    the teacher's labels (see the module docstring). ``calls`` counts the planner's ``act`` calls, so
+    :func:`_collect` can tell whether the environment asked it since the last step.
+    """
+
+    def __init__(self, planner: Any) -> None:
+        self.planner = planner
+        self.last: np.ndarray | None = None
+        self.calls = 0
+
+    def reset(self, sim: Any, env_ids: np.ndarray | None = None) -> None:
+        if env_ids is None:
+            self.planner.reset(sim)
+        else:
+            self.planner.reset(sim, env_ids=env_ids)
+
+    def act(self, sim: Any) -> np.ndarray:
+        acts = np.asarray(self.planner.act(sim), dtype=np.int64)
+        self.last = np.array(acts, copy=True)
+        self.calls += 1
+        return acts
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.planner, name)
+
+
+def _labels(teacher: Any, shared: bool, sim: Any, calls_before: int) -> np.ndarray:
+    """The teacher's actions ``int64[n_envs·k]`` for the Sim's current state."""
+    if shared and teacher.last is not None and teacher.calls != calls_before:
+        return np.asarray(teacher.last, dtype=np.int64).reshape(-1)
+    return np.asarray(teacher.act(sim), dtype=np.int64).reshape(-1)
+
+
 def _collect(
     model: PPO,
     env: Any,
@@ -81,8 +125,16 @@ def _collect(
     gamma: float,
     rng: np.random.Generator,
     should_stop: Callable[[], bool],
+    *,
+    shared: bool = False,
+    on_step: Callable[[int], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
-    """Fly ``n_steps`` vec steps; return (obs, teacher actions, returns, next obs, agreement)."""
+    """Fly ``n_steps`` vec steps; return (obs, teacher actions, returns, next obs, agreement).
+
+    With ``shared`` the teacher is a :class:`SharedTeacher` that the environment's guidance calls (and
+    resets) itself: its latest actions are read instead of asking it again. ``on_step(n)`` is told the
+    agent-steps recorded after every vec step.
+    """
     k = env.k
     n_envs = env.n_envs
     rows = np.empty((n_steps, *obs.shape), dtype=np.float16)
@@ -91,10 +143,11 @@ def _collect(
     dones = np.empty((n_steps, obs.shape[0]), dtype=bool)
     agree = 0
     flown = 0
+    calls = -1  # the first step reads what the environment's reset asked the guidance for
     for t in range(n_steps):
         if should_stop():
             raise ImitationInterrupted
-        expert = np.asarray(teacher.act(env.sim), dtype=np.int64).reshape(-1)
+        expert = _labels(teacher, shared, env.sim, calls)
         rows[t] = obs
         labels[t] = expert
         if teacher_share >= 1.0:
@@ -109,13 +162,16 @@ def _collect(
             if teacher_share > 0.0:
                 by_teacher = np.repeat(rng.random(n_envs) < teacher_share, k)
                 act = np.where(by_teacher, expert, own)
+        calls = teacher.calls if shared else -1
         obs, rew, done, _ = env.step(act)
         obs = np.array(obs, copy=True)
         rewards[t] = rew
         dones[t] = done
         ended = np.flatnonzero(done.reshape(n_envs, k)[:, 0])
-        if ended.size:
+        if ended.size and not shared:
             teacher.reset(env.sim, env_ids=ended.astype(np.int64))
+        if on_step is not None:
+            on_step(env.num_envs)
     returns = _discounted_returns(rewards, dones, gamma)
     agreement = agree / flown if flown else float("nan")
     return (
@@ -156,6 +212,7 @@ def _fit(
     vf_coef: float,
     rng: np.random.Generator,
     should_stop: Callable[[], bool],
+    on_batch: Callable[[int], None] | None = None,
 ) -> None:
     policy = model.policy
     policy.set_training_mode(True)
@@ -180,6 +237,8 @@ def _fit(
             loss.backward()
             torch.nn.utils.clip_grad_norm_(policy.parameters(), model.max_grad_norm)
             policy.optimizer.step()
+            if on_batch is not None:
+                on_batch(1)
     policy.set_training_mode(False)
 
 
@@ -198,9 +257,36 @@ def _score(model: PPO, obs: np.ndarray, acts: np.ndarray, chunk: int = 8192) -> 
     return nll / n, hits / n
 
 
-def _options(options: dict[str, Any]) -> dict[str, Any]:
-    """Planner keyword arguments from YAML (lists become tuples, as the planners' defaults are)."""
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in options.items()}
+def planner_options(im: Any) -> dict[str, Any]:
+    """The teacher's keyword arguments from YAML (lists become tuples, as the planners' defaults are)."""
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in im.planner_options.items()}
+
+
+def _environment(scenario: Scenario, seed: int) -> tuple[Any, Any, bool]:
+    """The recording environments, the teacher and whether the teacher is shared with the guidance."""
+    from farmcover.env.guidance import NextStepGuidance, PlannerGuidance, default_guidance
+    from farmcover.env.vector import FarmcoverVecEnv
+    from farmcover.planners import get_planner
+    from farmcover.train.model import training_scenario
+
+    im = scenario.training.imitation
+    assert im is not None
+    sc = training_scenario(scenario)
+    n_envs = scenario.training.n_envs
+    guidance = default_guidance(sc)
+    if (
+        im.planner == sc.observation.guidance_planner
+        and not im.planner_options
+        and isinstance(guidance, PlannerGuidance)
+        and isinstance(guidance.planner, NextStepGuidance)
+    ):
+        teacher = SharedTeacher(guidance.planner.planner)
+        guidance.planner.planner = teacher
+        env = FarmcoverVecEnv(sc, n_envs, seed, guidance_provider=guidance)
+        if env.core.obs.uses_guidance:
+            return env, teacher, True
+    env = FarmcoverVecEnv(sc, n_envs, seed)
+    return env, get_planner(im.planner, **planner_options(im)), False
 
 
 def pretrain(
@@ -210,26 +296,36 @@ def pretrain(
     *,
     say: Callable[[str], None] | None = None,
     should_stop: Callable[[], bool] = lambda: False,
+    progress: Any = None,
 ) -> ImitationReport:
     """Run ``training.imitation`` on ``model`` in place (see the module docstring).
+
+    Args:
+        scenario: the scenario; ``training.imitation`` gives the rounds.
+        model: the PPO model whose policy is fitted.
+        seed: environments are reset with ``seed + e``; minibatches shuffled from it.
+        say: a ``print``-like function for one line per round.
+        should_stop: polled every step and batch; True ends the warm-start.
+        progress: a :class:`~farmcover.train.progress.Progress`: each round shows a phase for its
+            recording (agent-steps) and one for its fit (minibatches).
 
     Raises:
         ImitationInterrupted: ``should_stop()`` turned true; the model holds the weights fitted so far.
     """
-    from farmcover.env.vector import FarmcoverVecEnv
-    from farmcover.planners import get_planner
-    from farmcover.train.model import ppo_gamma, training_scenario
+    from farmcover.train.model import ppo_gamma
+    from farmcover.train.progress import Progress
 
     im = scenario.training.imitation
     if im is None:
         raise ValueError("scenario has no training.imitation section")
     say = say if say is not None else (lambda _msg: None)
+    progress = progress if progress is not None else Progress(enabled=False)
     t0 = time.perf_counter()
     rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 0x1A17A7E])
-    env = FarmcoverVecEnv(training_scenario(scenario), scenario.training.n_envs, seed)
-    teacher = get_planner(im.planner, **_options(im.planner_options))
+    env, teacher, shared = _environment(scenario, seed)
     obs = np.array(env.reset(), copy=True)
-    teacher.reset(env.sim)
+    if not shared:
+        teacher.reset(env.sim)
     gamma = ppo_gamma(scenario)
     vec_steps = max(1, -(-int(im.steps_per_round) // env.num_envs))
     data_obs: list[np.ndarray] = []
@@ -240,7 +336,23 @@ def pretrain(
     try:
         for r in range(im.rounds):
             share = 1.0 if r == 0 else float(im.teacher_share)
-            o, a, g, obs, agr = _collect(model, env, teacher, obs, vec_steps, share, gamma, rng, should_stop)
+            who = "the teacher flies" if share >= 1.0 else "the policy flies"
+            with progress.phase(
+                f"imitation {r + 1}/{im.rounds}: {who}", vec_steps * env.num_envs, unit="agent-steps"
+            ) as phase:
+                o, a, g, obs, agr = _collect(
+                    model,
+                    env,
+                    teacher,
+                    obs,
+                    vec_steps,
+                    share,
+                    gamma,
+                    rng,
+                    should_stop,
+                    shared=shared,
+                    on_step=phase.update,
+                )
             data_obs.append(o)
             data_act.append(a)
             data_ret.append(g)
@@ -249,18 +361,21 @@ def pretrain(
             all_obs = np.concatenate(data_obs)
             all_act = np.concatenate(data_act)
             all_ret = np.concatenate(data_ret)
-            _fit(
-                model,
-                all_obs,
-                all_act,
-                all_ret,
-                im.epochs,
-                im.batch_size,
-                im.learning_rate,
-                im.vf_coef,
-                rng,
-                should_stop,
-            )
+            batches = im.epochs * -(-all_obs.shape[0] // im.batch_size)
+            with progress.phase(f"imitation {r + 1}/{im.rounds}: fit", batches, unit="batches") as phase:
+                _fit(
+                    model,
+                    all_obs,
+                    all_act,
+                    all_ret,
+                    im.epochs,
+                    im.batch_size,
+                    im.learning_rate,
+                    im.vf_coef,
+                    rng,
+                    should_stop,
+                    on_batch=phase.update,
+                )
             loss, acc = _score(model, all_obs, all_act)
             text = f", policy agreed with the teacher on {agr:.1%} of its steps" if r > 0 else ""
             say(

@@ -18,7 +18,12 @@ def _column(rows: list[dict[str, str]], key: str) -> tuple[list[float], list[flo
 
 
 def learning_curve(metrics_csv: Path, png: Path) -> Path:
-    """Plot mean episode reward per drone and evaluation completion rate against agent-steps."""
+    """Plot mean episode reward per drone and evaluation completion rate against agent-steps.
+
+    Every row is drawn as a marker (a quick run has a handful of rows, and a line through one point is
+    invisible); the evaluation of the imitated policy before PPO, when the run had a warm-start, is the
+    first point of the completion curve.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -28,7 +33,7 @@ def learning_curve(metrics_csv: Path, png: Path) -> Path:
         rows = list(csv.DictReader(fh))
     fig, ax = plt.subplots(figsize=(7, 4), dpi=100)
     xs, ys = _column(rows, "ep_rew_mean")
-    ax.plot(xs, ys, color="tab:blue", label="episode reward per drone")
+    ax.plot(xs, ys, ".-", color="tab:blue", label="episode reward per drone")
     ax.set_xlabel("agent-steps")
     ax.set_ylabel("episode reward per drone", color="tab:blue")
     ax2 = ax.twinx()

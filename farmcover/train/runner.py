@@ -24,7 +24,6 @@ import math
 import os
 import platform
 import signal
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,6 +45,7 @@ from farmcover.train.checkpoints import list_checkpoints, load_newest, save_chec
 from farmcover.train.curriculum import Stage, stages_of
 from farmcover.train.evaluation import TRAIN_EVAL_SEED, quick_evaluate
 from farmcover.train.model import build_ppo, ppo_kwargs, training_scenario
+from farmcover.train.progress import Progress
 from farmcover.train.vec import VecKind, make_vec_env
 
 
@@ -75,6 +75,9 @@ class TrainResult:
     evaluation: dict[str, Any] = field(default_factory=dict)
     #: the imitation warm-start of this start of the run (None when there was none)
     imitation: dict[str, Any] | None = None
+    #: seconds of each phase of this start of the run (numba kernels, imitation rounds, PPO with the
+    #: evaluations inside it, each evaluation), by name
+    phases_s: dict[str, float] = field(default_factory=dict)
 
 
 # ----------------------------------------------------------------------------------------- run folder
@@ -175,7 +178,7 @@ def train(
     seed: int | None = None,
     resume: bool = False,
     vec: VecKind | None = None,
-    progress: bool = True,
+    progress: bool | Progress = True,
     log: Any = None,
 ) -> TrainResult:
     """Train (or resume training) the shared policy of ``scenario`` into the run folder ``out``.
@@ -188,21 +191,50 @@ def train(
         seed: overrides ``training.seed``.
         resume: continue from the newest checkpoint of ``out`` that loads (weights, optimizer, step count).
         vec: ``native`` (default from the scenario) or ``supersuit``.
-        progress: show a progress bar on stderr.
-        log: a ``print``-like function for status lines (default: stderr).
+        progress: show each phase's progress (numba kernels, imitation rounds, PPO, evaluations): bars on
+            a terminal, a line every 15 s otherwise (:mod:`farmcover.train.progress`); a
+            :class:`~farmcover.train.progress.Progress` to choose the display.
+        log: a ``print``-like function for status lines (default: stderr; progress lines without a
+            terminal go there too).
 
     Raises:
         RunFolderError: ``out`` already holds a run (without ``resume``) or another scenario's run.
         TrainingInterrupted: SIGINT/SIGTERM arrived; a checkpoint was written before raising.
     """
-    say = log if log is not None else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    prog = progress if isinstance(progress, Progress) else Progress(enabled=bool(progress), write=log)
+    with prog:  # an exception marks the open phases stopped; the progress timer thread always ends
+        return _train(
+            scenario,
+            Path(out),
+            timesteps=timesteps,
+            quick=quick,
+            seed=seed,
+            resume=resume,
+            vec=vec,
+            prog=prog,
+            say=log if log is not None else prog.say,
+        )
+
+
+def _train(
+    scenario: Scenario,
+    run_dir: Path,
+    *,
+    timesteps: int | None,
+    quick: bool,
+    seed: int | None,
+    resume: bool,
+    vec: VecKind | None,
+    prog: Progress,
+    say: Any,
+) -> TrainResult:
+    t_start = time.perf_counter()
     torch.set_num_threads(1)
     tr = scenario.training
     seed = tr.seed if seed is None else int(seed)
     vec_kind: VecKind = vec if vec is not None else tr.vec
     total = int(timesteps if timesteps is not None else (tr.quick_timesteps if quick else tr.timesteps))
     check_training(scenario)  # validate before touching the folder
-    run_dir = Path(out)
     ckpt_dir = run_dir / "checkpoints"
     run_json = run_dir / "run.json"
     state_json = run_dir / "state.json"
@@ -252,6 +284,9 @@ def train(
     stage_start = int(state.get("stage_started_at", 0))
     wall_offset = float(state.get("wall_s", 0.0))
 
+    from farmcover.train.warmup import warm_up
+
+    say(warm_up(scenario, prog).describe())
     env = _make_env(scenario, stages[stage_idx], seed, vec_kind)
     model = build_ppo(
         scenario, env, seed=seed if vec_kind == "native" else None, tensorboard_log=str(run_dir / "tb")
@@ -305,30 +340,41 @@ def train(
         )
 
     metrics = MetricsLog(run_dir / "metrics.csv")
-    bar = _progress_bar(total, int(model.num_timesteps)) if progress else None
     learn_s = 0.0
     steps_start = int(model.num_timesteps)
-    cb = _callback(scenario, stages[stage_idx], ckpt_dir, metrics, wall_offset, record_state, bar, say)
+    rollout = int(model.n_steps) * int(env.num_envs)
+    eval_every = scaled_eval_every(tr.eval_every, total - steps_start, rollout)
+    cb = _callback(
+        scenario, stages[stage_idx], ckpt_dir, metrics, wall_offset, record_state, prog, say, eval_every
+    )
+    cb.wall_offset_s += time.perf_counter() - t_start  # numba kernels, environments, model
     old_handlers = _install_signal_handlers(lambda: cb)
     try:
         if not imitation_done:
-            imitation = _imitate(scenario, model, seed, cb, ckpt_dir, record_state, say)
+            imitation = _imitate(scenario, model, seed, cb, ckpt_dir, record_state, say, prog)
             imitation_done = True
             steps = int(model.num_timesteps)
             save_checkpoint(model, ckpt_dir, steps, tr.keep_checkpoints)
             record_state(steps)
             write_atomic(run_dir / "imitation.json", json.dumps(imitation, indent=2))
+            cb.record_warm_start(model, steps)  # the imitated policy's evaluation: the curve's first point
+        ppo = prog.phase("PPO", _rounded_up(total - int(model.num_timesteps), rollout), unit="agent-steps")
+        cb.phase = ppo
         while int(model.num_timesteps) < total:
             stage = stages[stage_idx]
             budget = total - int(model.num_timesteps)
             if not stage.last and stage.max_timesteps is not None:
                 budget = min(budget, stage_start + stage.max_timesteps - int(model.num_timesteps))
             if budget > 0:
-                t_learn = time.perf_counter()
+                # learn() runs whole rollouts: this call does budget rounded up, the rest of the run after it
+                this_call = _rounded_up(budget, rollout)
+                later = _rounded_up(total - int(model.num_timesteps) - this_call, rollout)
+                ppo.set_total(ppo.n + this_call + later)
+                t_learn, eval_s = time.perf_counter(), cb.eval_s
                 model.learn(
                     budget, callback=cb, reset_num_timesteps=False, tb_log_name="ppo", progress_bar=False
                 )
-                learn_s += time.perf_counter() - t_learn
+                learn_s += time.perf_counter() - t_learn - (cb.eval_s - eval_s)  # PPO's own time
             steps = int(model.num_timesteps)
             if cb.stop_requested:
                 raise _interrupted(
@@ -358,26 +404,47 @@ def train(
             env = _make_env(scenario, stages[stage_idx], seed + steps, vec_kind)
             model.set_env(env)
             cb = _callback(
-                scenario, stages[stage_idx], ckpt_dir, metrics, wall_offset, record_state, bar, say
+                scenario,
+                stages[stage_idx],
+                ckpt_dir,
+                metrics,
+                wall_offset,
+                record_state,
+                prog,
+                say,
+                eval_every,
             )
+            cb.phase = ppo
             say(f"stage {stages[stage_idx].name} from {steps} steps")
+        ppo.set_total(ppo.n)  # a stage that ended early left less to do than estimated
+        ppo.close()
         steps = int(model.num_timesteps)
         save_checkpoint(model, ckpt_dir, steps, tr.keep_checkpoints)
         record_state(steps)
     finally:
         _restore_signal_handlers(old_handlers)
         metrics.close()
-        if bar is not None:
-            bar.close()
         env.close()
 
     wall = cb.wall_s()
     model_path = save_model_atomic(model, run_dir / "model.zip")
     frames: list[np.ndarray] | None = [] if _render_available() else None
     final_stage = stages[stage_idx]
-    ev = quick_evaluate(
-        scenario, model, tr.eval_episodes, TRAIN_EVAL_SEED, clouds=final_stage.clouds, frames=frames
-    )
+    if cb.last_eval is not None and cb.last_eval_steps == steps:
+        ev = cb.last_eval  # the evaluation at the last PPO update: same model, seeds and episodes
+        if frames is not None:  # episode 0 again for the GIF (episodes play alone as in a batch)
+            quick_evaluate(scenario, model, 1, TRAIN_EVAL_SEED, clouds=final_stage.clouds, frames=frames)
+    else:
+        with prog.phase("evaluation", tr.eval_episodes, unit="episodes") as phase:
+            ev = quick_evaluate(
+                scenario,
+                model,
+                tr.eval_episodes,
+                TRAIN_EVAL_SEED,
+                clouds=final_stage.clouds,
+                frames=frames,
+                on_episodes=phase.update,
+            )
     evaluation = {**ev.as_dict(), "stage": final_stage.name, "seed": TRAIN_EVAL_SEED}
     write_atomic(run_dir / "eval.json", json.dumps(evaluation, indent=2))
     _finish_artifacts(run_dir, frames, say)
@@ -389,7 +456,9 @@ def train(
         f"{ev.completion_rate:.2f}, coverage {ev.coverage_mean:.3f}, steps/lower bound {ratio_text} "
         f"→ {model_path}"
     )
-    return TrainResult(run_dir, model_path, steps, wall, rate, resumed_from, evaluation, imitation)
+    return TrainResult(
+        run_dir, model_path, steps, wall, rate, resumed_from, evaluation, imitation, dict(prog.timings)
+    )
 
 
 def _interrupted(
@@ -427,19 +496,21 @@ def _imitate(
     ckpt_dir: Path,
     record_state: Any,
     say: Any,
+    progress: Progress,
 ) -> dict[str, Any]:
     """The imitation warm-start; its seconds count in the run's wall time. A stop request checkpoints."""
     from farmcover.train.imitation import ImitationInterrupted, pretrain
 
     try:
-        report = pretrain(scenario, model, seed, say=say, should_stop=lambda: cb.stop_requested)
+        report = pretrain(
+            scenario, model, seed, say=say, should_stop=lambda: cb.stop_requested, progress=progress
+        )
     except ImitationInterrupted:
         keep = scenario.training.keep_checkpoints
         where = "during the imitation warm-start"
         raise _interrupted(
             model, ckpt_dir, keep, record_state, cb, where, "repeat the warm-start with"
         ) from None
-    cb.wall_offset_s += report.seconds
     say(
         f"imitation warm-start from {report.teacher}: {report.samples:,} samples in {report.seconds:.0f} s, "
         f"accuracy {report.final_accuracy:.1%}"
@@ -480,8 +551,9 @@ def _callback(
     metrics: MetricsLog,
     wall_offset: float,
     on_checkpoint: Any,
-    bar: Any,
+    progress: Progress,
     say: Any,
+    eval_every: int,
 ) -> RunCallback:
     tr = scenario.training
     best = ckpt_dir.parent / "best_model.json"
@@ -498,29 +570,33 @@ def _callback(
         checkpoint_dir=ckpt_dir,
         checkpoint_every=tr.checkpoint_every,
         keep=tr.keep_checkpoints,
-        eval_every=tr.eval_every,
+        eval_every=eval_every,
         eval_episodes=tr.eval_episodes,
         metrics=metrics,
         wall_offset_s=wall_offset,
         on_checkpoint=on_checkpoint,
-        progress=bar,
+        progress=progress,
         log=say,
         best_score=best_score,
     )
 
 
-def _progress_bar(total: int, start: int) -> Any:
-    from tqdm.auto import tqdm
+def _rounded_up(steps: int, rollout: int) -> int:
+    """Agent-steps ``learn(steps)`` runs: whole rollouts of ``rollout`` agent-steps (0 for no budget)."""
+    return max(0, -(-int(steps) // rollout) * rollout)
 
-    return tqdm(
-        total=total,
-        initial=min(start, total),
-        unit="step",
-        unit_scale=True,
-        dynamic_ncols=True,
-        file=sys.stderr,
-        disable=None,  # off when stderr is not a terminal
-    )
+
+def scaled_eval_every(eval_every: int, budget: int, rollout: int) -> int:
+    """``training.eval_every``, shortened so a run of ``budget`` agent-steps evaluates at least twice.
+
+    Evaluations happen after whole PPO updates, so the result is a multiple of the ``rollout``; with
+    ``eval_every`` at most half the budget (the scenario's full budgets) it is unchanged. ``make train``
+    runs 8,192 steps of two_drones, whose ``eval_every`` is 20,480: without this its learning curve had no
+    evaluation and one reward point.
+    """
+    if budget <= 0:
+        return eval_every
+    return min(int(eval_every), max(rollout, _rounded_up(-(-budget // 2), rollout)))
 
 
 def _install_signal_handlers(get_cb: Any) -> dict[int, Any]:

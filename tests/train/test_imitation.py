@@ -114,3 +114,61 @@ def test_cli_json_reports_the_warm_start(tmp_path: Path, tiny_yaml: str, capsys)
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["imitation"]["rounds"] == 1 and out["imitation"]["samples"] == 1024
+
+
+SHARED = """\
+  imitation: {planner: frontier, steps_per_round: 512, rounds: 2, epochs: 10, batch_size: 128,
+              learning_rate: 0.003}
+"""
+
+
+def _guided_by_frontier(tiny_yaml: str, block: str = SHARED) -> str:
+    text = _with_imitation(tiny_yaml, block)
+    return text.replace(
+        "observation: {preset: study}",
+        "observation: {preset: egocentric, layout: flat, window: 5, overview: 4, guidance: true,"
+        " guidance_planner: frontier}",
+    )
+
+
+def test_a_teacher_that_draws_the_guidance_is_not_asked_twice(
+    make_scenario, tiny_yaml: str, monkeypatch
+) -> None:
+    from farmcover.planners.frontier import FrontierPlanner
+    from farmcover.train import imitation
+
+    sc = make_scenario(_guided_by_frontier(tiny_yaml))
+    assert imitation._environment(sc, 0)[2] is True
+    other = make_scenario(
+        _guided_by_frontier(tiny_yaml, SHARED.replace("{planner: frontier,", "{planner: stc,"))
+    )
+    assert imitation._environment(other, 0)[2] is False
+    calls = {"n": 0}
+    act = FrontierPlanner.act
+
+    def counting(self, sim):
+        calls["n"] += 1
+        return act(self, sim)
+
+    monkeypatch.setattr(FrontierPlanner, "act", counting)
+    counts, reports = [], []
+    for shared in (True, False):
+        if not shared:  # the teacher asked separately, as before
+            monkeypatch.setattr(imitation, "_environment", _separate_teacher)
+        calls["n"] = 0
+        model = build_ppo(sc, make_vec_env(sc, sc.training.n_envs, 0), seed=0)
+        reports.append(pretrain(sc, model, 0))
+        counts.append(calls["n"])
+    # 2 rounds × 64 vec steps: the separate teacher is asked once more per step
+    assert counts[1] - counts[0] == 2 * 64
+    # the labels are the moves the guidance channel shows: the fit matches them
+    assert reports[0].final_accuracy > 0.95
+
+
+def _separate_teacher(scenario, seed):
+    from farmcover.env.vector import FarmcoverVecEnv
+    from farmcover.planners import get_planner
+    from farmcover.train.model import training_scenario
+
+    env = FarmcoverVecEnv(training_scenario(scenario), scenario.training.n_envs, seed)
+    return env, get_planner(scenario.training.imitation.planner), False

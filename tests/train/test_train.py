@@ -75,7 +75,9 @@ def test_short_run_learns_to_beat_random(tiny, tmp_path: Path) -> None:
     )
     assert [s for s, _ in list_checkpoints(run / "checkpoints")] == [11264, 12288]  # keep_checkpoints: 2
     rows = (run / "metrics.csv").read_text().splitlines()
-    assert rows[0].startswith("timesteps,wall_s,stage,agent_steps_per_s") and len(rows) == 1 + 23
+    # one row per PPO update of 512 steps, the 24th (the last) included, evaluated at 4096, 8192, 12288
+    assert rows[0].startswith("timesteps,wall_s,stage,agent_steps_per_s") and len(rows) == 1 + 24
+    assert [r.split(",")[0] for r in rows[1:] if r.split(",")[6]] == ["4096", "8192", "12288"]
 
 
 def test_same_seed_same_weights(tiny, tmp_path: Path) -> None:
