@@ -22,9 +22,10 @@ from it, so a run stays reproducible.
 When the teacher is the planner behind the observations' guidance channel (``training.imitation.planner``
 equal to ``observation.guidance_planner``, no ``planner_options``), the environments already ask that
 planner for its next actions every step to draw the channel: those actions are the labels, and the
-teacher is not asked a second time. This halves the cost of a recorded step with an expensive teacher
-(``frontier-rollout`` plays every candidate out to the end of the episode: on two_drones the warm-start
-took 236 s instead of ~130 s), and the label is exactly the move the guidance channel shows.
+teacher is not asked a second time. With an expensive teacher this is most of a recorded step's cost
+(``frontier-rollout`` plays every candidate out to the end of the episode: on two_drones, recording 4,000
+agent-steps took 12.3 s instead of 16.8 s, two interleaved runs each on 2 busy cores), and the label is
+exactly the move the guidance channel shows.
 """
 
 from __future__ import annotations

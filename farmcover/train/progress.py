@@ -44,8 +44,11 @@ class Phase:
     Use it as a context manager; an exception closes it without claiming it finished.
     """
 
-    def __init__(self, progress: Progress, name: str, total: int, unit: str, *, nested: bool) -> None:
+    def __init__(
+        self, progress: Progress, name: str, total: int, unit: str, *, nested: bool, eta: bool = True
+    ) -> None:
         self.progress = progress
+        self.eta = eta
         self.name = name
         self.total = max(0, int(total))
         self.unit = unit
@@ -66,6 +69,7 @@ class Phase:
                 file=progress.stream,
                 leave=not nested,
                 smoothing=0.0,  # the rate over the whole phase: PPO pauses for its updates between rollouts
+                bar_format=None if eta else "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}]",
             )
 
     def elapsed_s(self) -> float:
@@ -94,10 +98,10 @@ class Phase:
         """``'PPO: 4,096/8,192 agent-steps (50 %), 40 s, ETA 40 s'``."""
         pct = 100.0 * self.n / self.total if self.total else 100.0
         eta = self.eta_s()
-        eta_text = "ETA ?" if eta is None else f"ETA {_seconds(eta)}"
+        eta_text = "" if not self.eta else ", ETA ?" if eta is None else f", ETA {_seconds(eta)}"
         return (
             f"{self.name}: {self.n:,}/{self.total:,} {self.unit} ({pct:.0f} %), "
-            f"{_seconds(self.elapsed_s())}, {eta_text}"
+            f"{_seconds(self.elapsed_s())}{eta_text}"
         )
 
     def close(self) -> None:
@@ -174,16 +178,17 @@ class Progress:
             with self._lock:
                 self._write(msg)
 
-    def phase(self, name: str, total: int, unit: str = "steps") -> Phase:
+    def phase(self, name: str, total: int, unit: str = "steps", *, eta: bool = True) -> Phase:
         """Start a phase of ``total`` units (nested in the running phase, if one runs).
 
-        ``unit`` is plural (``"agent-steps"``, ``"batches"``, ``"episodes"``).
+        ``unit`` is plural (``"agent-steps"``, ``"batches"``, ``"episodes"``); ``eta=False`` for units of
+        very unequal cost (kernel groups), whose ETA would mislead.
         """
         if not self.enabled:
             return _NullPhase(self, name, total, unit)
         with self._lock:
             nested = bool(self._stack)
-        p = Phase(self, name, total, unit, nested=nested)
+        p = Phase(self, name, total, unit, nested=nested, eta=eta)
         with self._lock:
             self._stack.append(p)
             if not self.tty:
@@ -260,6 +265,7 @@ class _NullPhase(Phase):
         self.unit = unit
         self.n = 0
         self.nested = False
+        self.eta = True
         self.closed = False
         self.t0 = progress.clock()
         self._bar = None

@@ -124,7 +124,8 @@ def warm_up(scenario: Scenario, progress: Any = None) -> WarmUp:
     t0 = time.perf_counter()
     c0, l0 = kernel_counts()
     tasks = warm_up_tasks(scenario)
-    with progress.phase("numba kernels", len(tasks), unit="groups") as phase:
+    # groups differ tenfold in compile time (the simulator's dozens of kernels against one planner's): no ETA
+    with progress.phase("numba kernels", len(tasks), unit="groups", eta=False) as phase:
         for _, task in tasks:
             task()
             phase.update(1)

@@ -64,6 +64,15 @@ def test_line_status_gives_the_eta_at_the_phase_rate() -> None:
     assert lines == ["PPO: 8,192 agent-steps to do", "PPO: 8,192 agent-steps done in 1:30"]
 
 
+def test_a_phase_of_unequal_units_shows_no_eta() -> None:
+    now = [0.0]
+    progress = Progress(tty=False, write=lambda m: None, clock=lambda: now[0], interval_s=1000)
+    with progress.phase("numba kernels", 3, unit="groups", eta=False) as phase:
+        now[0] += 30.0
+        phase.update(1)
+        assert phase.status() == "numba kernels: 1/3 groups (33 %), 30 s"
+
+
 def test_a_bar_on_a_terminal_ends_at_its_total(tmp_path: Path) -> None:
     stream = io.StringIO()
     with Progress(tty=True, stream=stream) as progress, progress.phase("work", 3, unit="items") as phase:
@@ -82,8 +91,8 @@ class _Recording(Progress):
         self.made: list = []
         self.ends: dict[int, float] = {}
 
-    def phase(self, name: str, total: int, unit: str = "steps"):
-        p = super().phase(name, total, unit)
+    def phase(self, name: str, total: int, unit: str = "steps", **kwargs):
+        p = super().phase(name, total, unit, **kwargs)
         self.made.append(p)
         return p
 

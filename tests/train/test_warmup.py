@@ -30,9 +30,10 @@ def test_warm_up_runs_every_group_and_counts_the_kernels(tiny) -> None:
     lines: list[str] = []
     progress = Progress(tty=False, write=lines.append)
     report = warm_up(tiny, progress)
-    # compiled on a fresh cache, loaded from it afterwards; this process called some either way
-    assert report.compiled + report.loaded >= 1
-    assert kernel_counts()[0] + kernel_counts()[1] >= report.compiled + report.loaded
+    # compiled on a fresh cache, loaded from it afterwards (0 and 0 when an earlier test of this process
+    # already had them): the process has its simulator kernels either way
+    compiled, loaded = kernel_counts()
+    assert compiled + loaded >= 1 and compiled >= report.compiled and loaded >= report.loaded
     assert lines[0] == "numba kernels: 1 groups to do" and lines[-1].startswith(
         "numba kernels: 1 groups done"
     )
