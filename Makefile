@@ -7,18 +7,24 @@ STAMP := $(VENV)/.installed
 export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
-.PHONY: help venv test test-fast lint format type bench train clean
+.PHONY: help venv warm test test-fast lint format type bench train clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  make %-10s %s\n", $$1, $$2}'
 
+# The last step compiles the numba kernels make train needs into numba's cache (farmcover/**/__pycache__),
+# so the first make train loads them instead of compiling them (docs/training.md).
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
+	$(BIN)/python -m farmcover.train.warmup scenarios/two_drones.yaml
 	touch $(STAMP)
 
-venv: $(STAMP)  ## create .venv from constraints.txt (tested versions, CPU torch)
+venv: $(STAMP)  ## create .venv from constraints.txt (tested versions, CPU torch), fill numba's cache
+
+warm: $(STAMP)  ## compile (or load) the numba kernels of make train again, e.g. after editing a kernel
+	$(BIN)/python -m farmcover.train.warmup scenarios/two_drones.yaml
 
 test: $(STAMP)  ## run the test suite
 	$(BIN)/python -m pytest -n 2 -q
@@ -35,7 +41,7 @@ format: $(STAMP)  ## apply ruff format and safe fixes
 	$(BIN)/ruff format farmcover tests
 	$(BIN)/ruff check --fix farmcover tests
 
-train: $(STAMP)  ## short PPO run on two_drones (minutes on 2 cores); the policy lands in runs/two_drones
+train: $(STAMP)  ## short PPO run on two_drones (~3 min on 2 cores); the policy lands in runs/two_drones
 	$(BIN)/farmcover train scenarios/two_drones.yaml --quick --out runs/two_drones $(if $(wildcard runs/two_drones/run.json),--resume,)
 
 bench: $(STAMP)  ## environment and planner benchmarks (numbers for docs/results.md)
