@@ -212,6 +212,7 @@ def run_study(
     multi_episodes: int | None = None,
     scenario_dir: str | Path | None = None,
     progress: Callable[[str], None] | None = None,
+    variant_planners: Sequence[str] | None = None,
 ) -> dict[str, Any]:
     """Play the study's tasks (and the multi-drone ones) with every planner and the shipped policies.
 
@@ -226,6 +227,7 @@ def run_study(
         multi_episodes: episodes per multi-drone row (``episodes`` when None).
         scenario_dir: where the scenario files are (the repository's ``scenarios/`` when None).
         progress: called with one line per finished row.
+        variant_planners: planners also played under the ``FORECAST_VARIANTS`` (``planners`` when None).
 
     Returns:
         A JSON-ready dict: ``meta``, ``study`` (task -> published values, scenario, rows) and ``multi``
@@ -284,7 +286,7 @@ def run_study(
                 rows[key] = evaluate_method(v_sc, "ppo", episodes, seed, policy_path=pol)
                 rows[key].update(policy=str(pol), forecast=mode)
                 say(_line(task, key, rows[key]))
-            for n in names:
+            for n in names if variant_planners is None else [v for v in variant_planners if v in names]:
                 key = f"{n} [{mode}]"
                 if n in FORECAST_BLIND and n in rows:
                     rows[key] = dict(rows[n])
@@ -346,6 +348,39 @@ def run_study(
         "study": study,
         "multi": multi_out,
     }
+
+
+def merge_results(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One result from several runs of :func:`run_study` on the same seeds (rows of a task are united)."""
+    if not parts:
+        raise FarmcoverError("nothing to merge")
+    seeds = {p["meta"]["seeds"] for p in parts}
+    if len(seeds) != 1:
+        raise FarmcoverError(f"the runs played different seeds: {', '.join(sorted(seeds))}")
+    out: dict[str, Any] = {"meta": dict(parts[0]["meta"]), "study": {}, "multi": {}}
+    out["meta"]["wall_s"] = round(sum(p["meta"]["wall_s"] for p in parts), 1)
+    out["meta"]["runs"] = len(parts)
+    for part in parts:
+        if part["meta"].get("multi_episodes"):
+            out["meta"]["multi_episodes"] = part["meta"]["multi_episodes"]
+        for task, t in part["study"].items():
+            if task in out["study"]:
+                out["study"][task]["rows"].update(t["rows"])
+            else:
+                out["study"][task] = {**t, "rows": dict(t["rows"])}
+        out["multi"].update(part["multi"])
+    order = [t for t in STUDY_TASKS if t in out["study"]]
+    out["study"] = {t: out["study"][t] for t in order}
+    for t in out["study"].values():  # planner rows borrowed from another task: all of that task's
+        source = out["study"].get(t["planners_measured_on"])
+        if source is not None and source is not t:
+            for name, row in _own(source["rows"]).items():
+                if not name.startswith("ppo"):
+                    t["rows"].setdefault(name, dict(row))
+    for t in out["study"].values():
+        t["best"] = best_row(_own(t["rows"]))
+        t["best_learned"] = best_row(_own(t["rows"]), learned=True)
+    return out
 
 
 def cover_walk_exists(free: Any, start: tuple[int, int], steps: int) -> bool:

@@ -7,6 +7,7 @@ by calling ``benchmark_app.command(...)`` on :data:`benchmark_app`.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import typer
 
@@ -75,19 +76,39 @@ def study(
     tasks: str | None = typer.Option(
         None, "--tasks", help="Comma-separated study tasks: static, moving, memory, guided (default all)."
     ),
+    variant_planners: str | None = typer.Option(
+        None, "--variant-planners", help="Planners also played under forecast model (default --planners)."
+    ),
+    merge: list[Path] = typer.Option(
+        [], "--merge", help="Merge the study.json of earlier runs (same seeds) instead of playing."
+    ),
 ) -> None:
     """The source study's 6×6 experiments (Table 4.1) beside every planner and the shipped policies."""
-    from farmcover.benchmark.study import results_markdown, run_study, write_results
+    from farmcover.benchmark.study import merge_results, results_markdown, run_study, write_results
 
     def say(line: str) -> None:
         typer.echo(line, err=True)
 
+    if merge:
+        from farmcover.errors import FarmcoverError
+
+        try:
+            parts = [json.loads(Path(p).read_text(encoding="utf-8")) for p in merge]
+        except (OSError, ValueError) as exc:
+            raise FarmcoverError(f"--merge: cannot read {exc}") from None
+        results = merge_results(parts)
+        if out:
+            for p in write_results(results, out, "study"):
+                say(f"wrote {p}")
+        typer.echo(json.dumps(results, default=str) if as_json else results_markdown(results))
+        return
     results = run_study(
         episodes,
         seed,
         planners=_planner_list(planners),
         policy_dir=policy_dir,
         tasks=_planner_list(tasks),
+        variant_planners=_planner_list(variant_planners),
         multi=multi,
         multi_episodes=multi_episodes,
         progress=say,

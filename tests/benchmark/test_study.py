@@ -220,3 +220,29 @@ def test_fields_benchmark_small(tmp_path: Path) -> None:
     assert row["completion_rate"] == 1.0 and row["steps_mean"] >= lb
     md = fields.results_markdown(r)
     assert "| dk_9ha_hole |" in md and "**stc**" in md
+
+
+def test_merge_unites_rows_of_runs_on_the_same_seeds(tmp_path: Path) -> None:
+    a = run_study(3, 0, planners=["frontier"], tasks=["moving", "guided"], multi=False, policy_dir=None)
+    b = run_study(3, 0, planners=["stc"], tasks=["moving"], multi=False, policy_dir=None)
+    m = study.merge_results([a, b])
+    rows = m["study"]["moving"]["rows"]
+    assert {"frontier", "stc", "frontier [model]", "stc [model]"} <= set(rows)
+    assert rows["stc"] == b["study"]["moving"]["rows"]["stc"]
+    # guided borrows its planner rows from moving: the merged moving rows, stc included
+    assert m["study"]["guided"]["rows"]["stc"] == rows["stc"]
+    assert m["study"]["moving"]["best"] == study.best_row(study._own(rows))
+    with pytest.raises(FarmcoverError, match="different seeds"):
+        study.merge_results(
+            [a, run_study(2, 5, planners=["stc"], tasks=["moving"], multi=False, policy_dir=None)]
+        )
+    # the CLI merges the written files
+    paths_a = study.write_results(a, tmp_path / "a")
+    paths_b = study.write_results(b, tmp_path / "b")
+    from farmcover.cli.app import app
+
+    result = CliRunner().invoke(
+        app, ["benchmark", "study", "--merge", str(paths_a[0]), "--merge", str(paths_b[0])]
+    )
+    assert result.exit_code == 0, result.output
+    assert "| stc [model] | model |" in result.output
