@@ -144,6 +144,7 @@ def write_card(
         ),
         f"| observation | `{sc.observation.preset}` |",
         f"| clouds | `{sc.clouds.model}` |",
+        f"| forecast | `{sc.forecast.label(sc.clouds.model)}` |",
         f"| seed | {info['seed']} |",
         f"| timesteps (agent-steps) | {state['timesteps']:,}"
         + (f" (this is the best evaluated model, at {best['timesteps']:,})" if best else "")
@@ -158,9 +159,22 @@ def write_card(
         + " |",
         f"| versions | {', '.join(f'{k} {v}' for k, v in info['versions'].items())} |",
         "",
+    ]
+    reproduce = f"python -m farmcover.train.card scenarios/{scenario_path.name} RUN_DIR"
+    lines += _evaluation_lines(sc, scenario_path.name, rows, episodes, seed, planners, reproduce)
+    write_atomic(dest / "MODEL_CARD.md", "\n".join(lines))
+    return dest
+
+
+def _evaluation_lines(
+    sc: Scenario, scenario_name: str, rows: list[tuple[str, dict]], episodes: int, seed: int,
+    planners: list[str] | None, reproduce: str,
+) -> list[str]:  # fmt: skip
+    lines = [
         f"## Evaluation: {episodes} episodes, seeds {seed}..{seed + episodes - 1}, deterministic actions",
         "",
-        "Steps statistics are over completed episodes; the lower bound is ceil((free − k)/k) steps."
+        "Steps statistics are over completed episodes; the lower bound is ceil((free − k)/k) steps. "
+        f"Forecast: `{sc.forecast.label(sc.clouds.model)}` (docs/simulation.md, what a decision may know)."
         + (
             ""
             if planners is None
@@ -175,24 +189,70 @@ def write_card(
     lines += [
         "",
         f"Lower bound: {rows[0][1]['lower_bound_mean']:.0f} steps. Evaluated on {platform.machine()} with "
-        f"{os.cpu_count()} cores. Reproduce: `python -m farmcover.train.card scenarios/{scenario_path.name} "
-        f"RUN_DIR --episodes {episodes}" + (f" --planners {','.join(planners)}" if planners else "") + "`.",
+        f"{os.cpu_count()} cores. Reproduce: `{reproduce} --episodes {episodes}"
+        + (f" --planners {','.join(planners)}" if planners else "")
+        + "`.",
         "",
     ]
-    write_atomic(dest / "MODEL_CARD.md", "\n".join(lines))
-    return dest
+    return lines
+
+
+def refresh_card(
+    scenario_path: Path, policy_dir: Path, episodes: int, planners: list[str] | None = None
+) -> Path:
+    """Evaluate a shipped policy again and replace its card's evaluation section (training facts kept).
+
+    The digest row takes the scenario's digest now; the one the card had is kept as "digest when trained".
+    """
+    from farmcover.atomic import write_text_atomic
+    from farmcover.train.load import LearnedPolicy
+
+    sc = load_scenario(scenario_path)
+    card = policy_dir / "MODEL_CARD.md"
+    text = card.read_text(encoding="utf-8")
+    head, _, rest = text.partition("\n## Evaluation:")
+    notes = rest[rest.index("\n## Notes") :] if "\n## Notes" in rest else ""
+    out: list[str] = []
+    old_digest = None
+    for line in head.split("\n"):
+        if line.startswith("| scenario digest (SHA-256) |"):
+            old_digest = line.split("`")[1]
+            line = f"| scenario digest (SHA-256) | `{sc.digest()}` |"
+            out.append(line)
+            if old_digest != sc.digest() and "| digest when trained |" not in head:
+                out.append(f"| digest when trained | `{old_digest}` (the scenario changed since) |")
+            continue
+        if line.startswith("| forecast |"):
+            continue
+        out.append(line)
+        if line.startswith("| clouds |"):
+            out.append(f"| forecast | `{sc.forecast.label(sc.clouds.model)}` |")
+    policy = LearnedPolicy.from_file(sc, policy_dir / "model.zip", deterministic=sc.evaluation.deterministic)
+    seed = sc.evaluation.seed
+    rows = evaluation_table(sc, policy, episodes, seed, planners)
+    reproduce = f"python -m farmcover.train.card --refresh scenarios/{scenario_path.name} {policy_dir}"
+    lines = _evaluation_lines(sc, scenario_path.name, rows, episodes, seed, planners, reproduce)
+    body = "\n".join(out).rstrip("\n") + "\n\n" + "\n".join(lines)
+    write_text_atomic(card, body + ("\n" + notes.lstrip("\n") if notes else ""))
+    return card
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("scenario", type=Path)
-    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("run_dir", type=Path, help="the run folder (with --refresh: the policy folder)")
+    parser.add_argument(
+        "--refresh", action="store_true", help="evaluate a shipped policy again and rewrite its evaluation"
+    )
     parser.add_argument("--out", type=Path, default=Path("policies"))
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--best", action="store_true", help="ship best_model.zip instead of model.zip")
     parser.add_argument("--planners", help="comma-separated planners to compare with (default: all)")
     args = parser.parse_args(argv)
     planners = args.planners.split(",") if args.planners else None
+    if args.refresh:
+        print(refresh_card(args.scenario, args.run_dir, args.episodes, planners))
+        return 0
     dest = write_card(
         args.scenario, args.run_dir, args.out, args.episodes, use_best=args.best, planners=planners
     )
