@@ -86,6 +86,11 @@ Any key of the `observation` section (`preset`, `window`, `overview`, `guidance`
 ### Version History
 
 * v0: initial release (farmcover 0.1.0).
+* v0, forecast section: what the forecast channels and guidance show of the shadows to come is the
+  scenario's ``forecast`` (``none``, ``model``, ``noisy`` — the new default for ``wind``/``stochastic`` —
+  or the labelled ``oracle``); the ``grid`` obstacles' next move is no longer visible a step early
+  (``forecast: {mode: oracle, oracle_steps: 1}`` shows it, labelled). Dynamics, rewards, random draws
+  and so every episode are unchanged, which is why the name keeps its version.
 """
 
 from __future__ import annotations

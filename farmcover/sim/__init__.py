@@ -1,14 +1,15 @@
 """The batched simulation core: drones, cloud shadows, coverage, forecasts (`from farmcover.sim import Sim`).
 
 State of a :class:`Sim` (batch axis first, read-only outside the core): ``pos int64[B,k,2]`` (row, col),
-``covered bool[B,H,W]``, ``visits int32[B,H,W]`` (times any drone entered or started on a cell),
-``shadow bool[B,H,W]`` (shadow after the last step), ``t int64[B]`` (steps this episode), ``battery
-int64[B,k]`` (steps left), ``done bool[B]``, ``n_covered int64[B]``, and the episode totals
-``collisions``, ``shadow_hits``, ``revisits``, ``drone_collisions`` (``int64[B,k]``). ``sim.clouds`` is
-the cloud model: ``cells``/``next_cells`` (``int64[B,count,2]``) for ``grid``, ``mask`` for ``static``,
-``clouds_m(b)`` (ellipses in metres) and ``velocity`` (cells/step) for ``wind``/``stochastic``. The rules are
-in :mod:`farmcover.sim.core`, the cloud models in :mod:`farmcover.sim.clouds` and :mod:`farmcover.sim.wind`,
-the throughput benchmark in :mod:`farmcover.sim.bench` (``python -m farmcover.sim.bench``).
+``covered bool[B,H,W]``, ``visits int32[B,H,W]`` (times any drone entered or started on a cell), ``shadow
+bool[B,H,W]`` (shadow after the last step), ``t int64[B]`` (steps this episode), ``battery int64[B,k]`` (steps
+left), ``done bool[B]``, ``n_covered int64[B]``, and the episode totals ``collisions``, ``shadow_hits``,
+``revisits``, ``drone_collisions`` (``int64[B,k]``). ``sim.clouds`` is the cloud model: ``cells``
+(``int64[B,count,2]``, the obstacles' cells now) for ``grid``, ``mask`` for ``static``, ``clouds_m(b)``
+(ellipses in metres) and ``velocity`` (cells/step) for ``wind``/``stochastic``. The rules are in
+:mod:`farmcover.sim.core`, the cloud models in :mod:`farmcover.sim.clouds` and :mod:`farmcover.sim.wind`, the
+throughput benchmark in :mod:`farmcover.sim.bench` (``python -m farmcover.sim.bench``). ``sim.forecast``
+(:mod:`farmcover.sim.forecast`) is all a decision may know of the shadows to come.
 """
 
 from __future__ import annotations
