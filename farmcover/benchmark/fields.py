@@ -181,6 +181,22 @@ def results_markdown(results: dict[str, Any]) -> str:
     return "\n".join(out) + "\n"
 
 
+def merge_results(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One result from runs on the same seeds (e.g. one field each): their cases in field order."""
+    if not parts:
+        raise FarmcoverError("nothing to merge")
+    seeds = {p["meta"]["seeds"] for p in parts}
+    if len(seeds) != 1:
+        raise FarmcoverError(f"the runs played different seeds: {', '.join(sorted(seeds))}")
+    meta = dict(parts[0]["meta"])
+    meta["wall_s"] = round(sum(p["meta"]["wall_s"] for p in parts), 1)
+    meta["runs"] = len(parts)
+    cases = [c for p in parts for c in p["cases"]]
+    order = {f: i for i, f in enumerate(FIELD_SCENARIOS)}
+    cases.sort(key=lambda c: order.get(c["field"], len(order)))
+    return {"meta": meta, "cases": cases}
+
+
 def write_results(results: dict[str, Any], out_dir: str | Path, stem: str = "fields") -> list[Path]:
     """Write ``<stem>.json`` and ``<stem>.md`` into ``out_dir`` atomically."""
     return write_report(results, results_markdown(results), out_dir, stem)

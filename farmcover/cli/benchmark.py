@@ -57,6 +57,16 @@ def shadows(
     run(out, json_out=as_json, seeds=range(seeds), do_tune=not no_tune)
 
 
+def _read_json(paths: list[Path]) -> list[dict]:
+    """The results files given to ``--merge``."""
+    from farmcover.errors import FarmcoverError
+
+    try:
+        return [json.loads(Path(p).read_text(encoding="utf-8")) for p in paths]
+    except (OSError, ValueError) as exc:
+        raise FarmcoverError(f"--merge: cannot read {exc}") from None
+
+
 def _planner_list(text: str | None) -> list[str] | None:
     return [p.strip() for p in text.split(",") if p.strip()] if text else None
 
@@ -90,13 +100,7 @@ def study(
         typer.echo(line, err=True)
 
     if merge:
-        from farmcover.errors import FarmcoverError
-
-        try:
-            parts = [json.loads(Path(p).read_text(encoding="utf-8")) for p in merge]
-        except (OSError, ValueError) as exc:
-            raise FarmcoverError(f"--merge: cannot read {exc}") from None
-        results = merge_results(parts)
+        results = merge_results(_read_json(merge))
         if out:
             for p in write_results(results, out, "study"):
                 say(f"wrote {p}")
@@ -127,16 +131,26 @@ def fields(
     out: str | None = typer.Option(None, "--out", help="Write fields.json and fields.md into this folder."),
     policy_dir: str = typer.Option("policies", "--policy-dir", help="Folder of <scenario stem>/model.zip."),
     planners: str | None = typer.Option(None, "--planners", help="Comma-separated planners (default all)."),
+    field_names: str | None = typer.Option(
+        None, "--fields", help="Comma-separated field scenarios of scenarios/fields_bench (default all)."
+    ),
+    merge: list[Path] = typer.Option(
+        [], "--merge", help="Merge the fields.json of earlier runs (same seeds) instead of playing."
+    ),
 ) -> None:
     """Real fields (scenarios/fields_bench): 2 and 4 drones, wind and stochastic shadows, every planner."""
-    from farmcover.benchmark.fields import results_markdown, run_fields, write_results
+    from farmcover.benchmark.fields import merge_results, results_markdown, run_fields, write_results
 
     def say(line: str) -> None:
         typer.echo(line, err=True)
 
-    results = run_fields(
-        episodes, seed, planners=_planner_list(planners), policy_dir=policy_dir, progress=say
-    )
+    if merge:
+        results = merge_results(_read_json(merge))
+    else:
+        results = run_fields(
+            episodes, seed, planners=_planner_list(planners), policy_dir=policy_dir, progress=say,
+            fields=_planner_list(field_names),
+        )  # fmt: skip
     if out:
         for p in write_results(results, out, "fields"):
             say(f"wrote {p}")

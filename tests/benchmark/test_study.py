@@ -157,33 +157,38 @@ def test_headline_numbers_regression() -> None:
     assert static["completion_rate"] == 1.0 and static["steps_mean"] == 32.0  # the optimum
     moving = r["study"]["moving"]["rows"]
     best = moving["frontier"]
-    # measured on seeds 0..99: frontier 37.72 ± 2.52 (max 46), stc 41.79 ± 4.79
-    assert best["completion_rate"] == 1.0
-    assert best["steps_mean"] == pytest.approx(37.72, abs=1.0)
-    assert best["steps_max"] <= 63 and best["steps_std"] <= 5.0
+    # seeds 0..99, forecast none (the obstacles' cells now only): frontier 42.82 ± 6.96 (max 81),
+    # stc 51.44 ± 8.21; under forecast model frontier 39.47 ± 4.25, stc 41.72 ± 4.62
+    assert best["completion_rate"] == 1.0 and best["forecast"] == "none"
+    assert best["steps_mean"] == pytest.approx(42.82, abs=1.0)
+    assert best["steps_max"] <= 90 and best["steps_std"] <= 8.0
     assert moving["stc"]["completion_rate"] == 1.0
-    assert moving["stc"]["steps_mean"] == pytest.approx(41.79, abs=1.5)
+    assert moving["stc"]["steps_mean"] == pytest.approx(51.44, abs=1.5)
+    assert moving["frontier [model]"]["steps_mean"] == pytest.approx(39.47, abs=1.0)
+    assert moving["stc [model]"]["steps_mean"] == pytest.approx(41.72, abs=1.5)
     # far better than the study's moving-obstacle policy (mean 65.1, max 205)
     assert best["steps_mean"] < 0.7 * study.STUDY_PUBLISHED["moving"]["mean"]
     if POLICY.is_file():
-        # the shipped best learned policy (frontier guidance, imitation + PPO) on seeds 0..99: 100 %
-        # completion, 38.66 ± 3.57 steps (max 54), inside the learned-policy targets (44 / 77 / 7)
+        # the shipped best learned policy (frontier guidance, imitation + PPO) on seeds 0..99, forecast
+        # none: 100 % completion, 42.18 ± 5.60 steps (max 67); under forecast model 39.86
         ppo = moving["ppo"]
         assert ppo["completion_rate"] == 1.0
-        assert ppo["steps_mean"] == pytest.approx(38.66, abs=1.0)
+        assert ppo["steps_mean"] == pytest.approx(42.18, abs=1.0)
         assert ppo["steps_max"] <= 77 and ppo["steps_std"] <= 7.0
+        assert moving["ppo [model]"]["steps_mean"] == pytest.approx(39.86, abs=1.0)
     if PLAIN.is_file():
-        # the study's setting (plain observation, PPO from scratch) on seeds 0..99: 44.62 ± 9.67 (max 84)
+        # the study's setting (plain observation, PPO from scratch) on seeds 0..99: 44.62 ± 9.67 (max 84);
+        # it reads no forecast, so the honest forecast leaves it where it was
         plain = moving["ppo-plain"]
         assert plain["completion_rate"] == 1.0
         assert plain["steps_mean"] == pytest.approx(44.62, abs=1.5)
         assert plain["steps_max"] <= 100
     two = r["multi"]["study_6x6_moving_2drones"]["rows"]["frontier"]
     assert two["completion_rate"] == 1.0
-    assert two["ratio_to_lower_bound_mean"] == pytest.approx(1.176, abs=0.06)
+    assert two["ratio_to_lower_bound_mean"] == pytest.approx(1.335, abs=0.06)
     four = r["multi"]["study_6x6_moving_4drones"]["rows"]["frontier"]
     assert four["completion_rate"] == 1.0 and four["ratio_to_lower_bound_mean"] == pytest.approx(
-        1.369, abs=0.1
+        1.706, abs=0.1
     )
     assert np.isfinite(r["meta"]["wall_s"])
 
@@ -246,3 +251,17 @@ def test_merge_unites_rows_of_runs_on_the_same_seeds(tmp_path: Path) -> None:
     )
     assert result.exit_code == 0, result.output
     assert "| stc [model] | model |" in result.output
+
+
+def test_fields_merge_keeps_field_order_and_refuses_other_seeds() -> None:
+    from farmcover.benchmark import fields
+
+    def part(field: str, seeds: str = "0..3") -> dict:
+        meta = {"episodes": 4, "seed": 0, "seeds": seeds, "wall_s": 2.0, "cpu_count": 2, "machine": "x"}
+        return {"meta": meta, "cases": [{"field": field, "rows": {}}]}
+
+    m = fields.merge_results([part("dk_9ha_hole"), part("iso_25ha_holes"), part("bg_19ha_holes")])
+    assert [c["field"] for c in m["cases"]] == ["iso_25ha_holes", "bg_19ha_holes", "dk_9ha_hole"]
+    assert m["meta"]["wall_s"] == 6.0 and m["meta"]["runs"] == 3
+    with pytest.raises(FarmcoverError, match="different seeds"):
+        fields.merge_results([part("dk_9ha_hole"), part("iso_25ha_holes", "0..1")])
