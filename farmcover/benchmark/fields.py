@@ -177,7 +177,8 @@ def results_markdown(results: dict[str, Any]) -> str:
                 f"{_fmt(r['shadow_hits_mean'], 1)} | {_fmt(r['coverage_mean'], 3)} |"
             )
     out.append("")
-    out.append(f"Wall time {meta['wall_s']} s on {meta['cpu_count']} cores ({meta['machine']}).")
+    runs = f", summed over {meta['runs']} runs that shared them" if meta.get("runs", 1) > 1 else ""
+    out.append(f"Wall time {meta['wall_s']} s on {meta['cpu_count']} cores ({meta['machine']}){runs}.")
     return "\n".join(out) + "\n"
 
 
