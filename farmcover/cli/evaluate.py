@@ -36,13 +36,37 @@ def make_policy(scenario: Any, planner: str | None, **options: Any) -> Any:
     return get_planner(planner)
 
 
+def with_forecast(scenario: Any, mode: str | None, oracle_steps: int | None) -> Any:
+    """The scenario with ``--forecast`` / ``--oracle-steps`` in its forecast section (as it is when unset)."""
+    from farmcover.errors import ScenarioError
+    from farmcover.sim.forecast import MODES
+
+    if mode is None:
+        if oracle_steps is not None:
+            raise ScenarioError("--oracle-steps is only read with --forecast oracle")
+        return scenario
+    if mode not in MODES:
+        raise ScenarioError(f"--forecast: unknown mode {mode!r}; choose one of: {', '.join(MODES)}")
+    if oracle_steps is not None and mode != "oracle":
+        raise ScenarioError("--oracle-steps is only read with --forecast oracle")
+    section = scenario.forecast.model_copy(update={"mode": mode, "oracle_steps": oracle_steps})
+    return scenario.with_updates(forecast=section)
+
+
 def report(scenario: Any, policy: Any, label: str, episodes: int, seed: int, as_json: bool) -> dict[str, Any]:
     """Roll ``policy`` out and print the summary (JSON object or a table); returns the summary."""
     from farmcover.evaluate import rollout, summarize
 
     metrics = rollout(scenario, policy, episodes=episodes, seed=seed)
     summary = summarize(metrics)
-    summary = {"scenario": scenario.display_name, "policy": label, "seed": seed, **summary}
+    forecast = scenario.forecast.label(scenario.clouds.model)
+    summary = {
+        "scenario": scenario.display_name,
+        "policy": label,
+        "seed": seed,
+        "forecast": forecast,
+        **summary,
+    }
     if as_json:
         typer.echo(json.dumps(summary))
         return summary
@@ -56,7 +80,7 @@ def report(scenario: Any, policy: Any, label: str, episodes: int, seed: int, as_
     table.add_column("metric")
     table.add_column("value", justify="right")
     for key, value in summary.items():
-        if key in ("scenario", "policy", "seed"):
+        if key in ("scenario", "policy", "seed", "forecast"):
             continue
         text = "—" if value is None else (f"{value:.4g}" if isinstance(value, float) else str(value))
         table.add_row(key, text)
@@ -79,6 +103,12 @@ def evaluate(
         False, "--trust-model", help="Load --policy with PPO.load (unpickles it: only for your own files)."
     ),
     gif: Path | None = typer.Option(None, "--gif", help="Also write the first episode as an animated GIF."),
+    forecast: str | None = typer.Option(
+        None, "--forecast", help="Replace the scenario's forecast.mode: none, model, noisy or oracle."
+    ),
+    oracle_steps: int | None = typer.Option(
+        None, "--oracle-steps", min=1, help="With --forecast oracle: steps of the true future shown."
+    ),
 ) -> None:
     """Evaluate a planner or a trained policy on fixed seeds: steps to full coverage, flight time, energy."""
     from farmcover.config import load_scenario
@@ -95,7 +125,7 @@ def evaluate(
         from farmcover.atomic import check_writable
 
         check_writable(gif, "--gif file")  # before the rollout, not after it
-    sc = load_scenario(scenario)
+    sc = with_forecast(load_scenario(scenario), forecast, oracle_steps)
     policy = make_policy(sc, planner, policy=policy_path, trust_model=trust_model)
     n = episodes if episodes is not None else sc.evaluation.episodes
     s = seed if seed is not None else sc.evaluation.seed

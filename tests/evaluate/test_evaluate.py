@@ -95,3 +95,21 @@ def test_table_output(corridor: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert main(["evaluate", str(corridor), "--planner", "stc", "--episodes", "1"]) == 0
     out = capsys.readouterr().out
     assert "completion_rate" in out and "steps_mean" in out
+
+
+def test_cli_forecast_override_is_labelled_and_changes_what_planners_know(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    scenario = str(Path(__file__).resolve().parents[2] / "scenarios" / "study_6x6_moving.yaml")
+    out = {}
+    for args in ([], ["--forecast", "model"], ["--forecast", "oracle", "--oracle-steps", "1"]):
+        assert main(["evaluate", scenario, "--planner", "frontier", "--episodes", "6", "--json", *args]) == 0
+        row = json.loads(capsys.readouterr().out)
+        out[row["forecast"]] = row
+    assert set(out) == {"none", "model", "oracle-1"}  # the scenario's own is none
+    assert out["oracle-1"]["collisions_mean"] == 0.0  # it sees where the obstacles go next
+    assert out["none"]["steps_mean"] != out["oracle-1"]["steps_mean"]
+    assert main(["evaluate", scenario, "--planner", "frontier", "--forecast", "psychic"]) == 2
+    assert "unknown mode 'psychic'" in capsys.readouterr().err
+    assert main(["evaluate", scenario, "--planner", "frontier", "--oracle-steps", "2"]) == 2
+    assert "--oracle-steps is only read with --forecast oracle" in capsys.readouterr().err
