@@ -27,10 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from farmcover.planners.lookahead import LookaheadPlanner, _playout
-from farmcover.sim.actions import STAY
-
-_DR = np.array([-1, 1, 0, 0, 0], dtype=np.int64)
-_DC = np.array([0, 0, -1, 1, 0], dtype=np.int64)
+from farmcover.sim.actions import DELTAS, STAY
 
 
 @numba.njit(cache=True)
@@ -50,8 +47,8 @@ def sample_walks(
             if (t + s + 1) % move_every == 0:
                 for i in range(n_obs):
                     d = min(int(np.random.random() * 4.0), 3)  # noqa: NPY002
-                    r = cur[i, 0] + _DR[d]
-                    c = cur[i, 1] + _DC[d]
+                    r = cur[i, 0] + DELTAS[d, 0]
+                    c = cur[i, 1] + DELTAS[d, 1]
                     if 0 <= r < H and 0 <= c < W and walk_free[r, c]:
                         cur[i, 0] = r
                         cur[i, 1] = c
@@ -91,8 +88,8 @@ def score_moves(
             sh = samples[j, 0]
             for i in range(k):
                 a = cands[q, i]
-                r = pos[i, 0] + _DR[a]
-                c = pos[i, 1] + _DC[a]
+                r = pos[i, 0] + DELTAS[a, 0]
+                c = pos[i, 1] + DELTAS[a, 1]
                 if a == 4:
                     continue
                 if not (0 <= r < H and 0 <= c < W) or not free[r, c] or sh[r, c]:
@@ -206,8 +203,8 @@ def _all_joint(k: int) -> NDArray[np.int64]:
 def _possible(cands: NDArray[np.int64], pos: NDArray[np.int64], free: NDArray[np.bool_]) -> NDArray[np.int64]:
     """The joint moves in which no drone moves off the grid or into a cell that is never free."""
     H, W = free.shape
-    r = pos[None, :, 0] + _DR[cands]
-    c = pos[None, :, 1] + _DC[cands]
+    r = pos[None, :, 0] + DELTAS[cands, 0]
+    c = pos[None, :, 1] + DELTAS[cands, 1]
     inside = (r >= 0) & (r < H) & (c >= 0) & (c < W)
     ok = inside & free[np.clip(r, 0, H - 1), np.clip(c, 0, W - 1)]
     keep = ok.all(axis=1)
