@@ -22,7 +22,14 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from farmcover.benchmark.study import _fmt, evaluate_method, scenarios_dir, write_report
+from farmcover.benchmark.study import (
+    _fmt,
+    evaluate_method,
+    merged_meta,
+    scenarios_dir,
+    wall_line,
+    write_report,
+)
 from farmcover.config import CloudsSection, Scenario, load_scenario
 from farmcover.errors import FarmcoverError
 
@@ -177,21 +184,13 @@ def results_markdown(results: dict[str, Any]) -> str:
                 f"{_fmt(r['shadow_hits_mean'], 1)} | {_fmt(r['coverage_mean'], 3)} |"
             )
     out.append("")
-    runs = f", summed over {meta['runs']} runs that shared them" if meta.get("runs", 1) > 1 else ""
-    out.append(f"Wall time {meta['wall_s']} s on {meta['cpu_count']} cores ({meta['machine']}){runs}.")
+    out.append(wall_line(meta))
     return "\n".join(out) + "\n"
 
 
 def merge_results(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """One result from runs on the same seeds (e.g. one field each): their cases in field order."""
-    if not parts:
-        raise FarmcoverError("nothing to merge")
-    seeds = {p["meta"]["seeds"] for p in parts}
-    if len(seeds) != 1:
-        raise FarmcoverError(f"the runs played different seeds: {', '.join(sorted(seeds))}")
-    meta = dict(parts[0]["meta"])
-    meta["wall_s"] = round(sum(p["meta"]["wall_s"] for p in parts), 1)
-    meta["runs"] = len(parts)
+    meta = merged_meta(parts)
     cases = [c for p in parts for c in p["cases"]]
     order = {f: i for i, f in enumerate(FIELD_SCENARIOS)}
     cases.sort(key=lambda c: order.get(c["field"], len(order)))

@@ -161,13 +161,14 @@ def _forecast_label(sc: Any) -> str:
     return str(sc.forecast.label(sc.clouds.model))
 
 
-def _blind_copy(study: dict[str, Any], name: str, sc: Any) -> dict[str, Any] | None:
-    """A forecast-blind planner's row of an earlier task with the same episodes (grid model only)."""
+def _blind_copy(study: dict[str, Any], keys: dict[str, str], name: str, sc: Any) -> dict[str, Any] | None:
+    """A forecast-blind planner's row of an earlier task with the same episodes (grid model only);
+    ``keys`` holds each earlier task's :func:`_episodes_key`."""
     if name not in FORECAST_BLIND or sc.clouds.model != "grid":
         return None
-    for done in study.values():
+    for task, done in study.items():
         row = done["rows"].get(name)
-        if row is not None and done.get("episodes_key") == _episodes_key(sc):
+        if row is not None and keys.get(task) == _episodes_key(sc):
             return dict(row)
     return None
 
@@ -251,6 +252,9 @@ def run_study(
     t_start = time.perf_counter()
 
     study: dict[str, Any] = {}
+    episode_keys: dict[
+        str, str
+    ] = {}  # task -> _episodes_key of its scenario (what forecast-blind rows share)
     for task in chosen:
         stem = STUDY_TASKS[task]
         path = sdir / f"{stem}.yaml"
@@ -270,7 +274,7 @@ def run_study(
         source = PLANNERS_FROM.get(task)
         if source is None or source not in chosen:
             for n in names:
-                rows[n] = _blind_copy(study, n, sc) or evaluate_method(sc, n, episodes, seed)
+                rows[n] = _blind_copy(study, episode_keys, n, sc) or evaluate_method(sc, n, episodes, seed)
                 rows[n]["forecast"] = _forecast_label(sc)
                 say(_line(task, n, rows[n]))
             planners_on = task
@@ -298,13 +302,13 @@ def run_study(
             "scenario": str(path),
             "scenario_digest": sc.digest(),
             "forecast": _forecast_label(sc),
-            "episodes_key": _episodes_key(sc),
             "published": STUDY_PUBLISHED[task],
             "planners_measured_on": planners_on,
             "rows": rows,
             "best": best_row(_own(rows)),
             "best_learned": best_row(_own(rows), learned=True),
         }
+        episode_keys[task] = _episodes_key(sc)
 
     multi_out: dict[str, Any] = {}
     if multi:
@@ -350,16 +354,28 @@ def run_study(
     }
 
 
-def merge_results(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """One result from several runs of :func:`run_study` on the same seeds (rows of a task are united)."""
+def merged_meta(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The ``meta`` of runs on the same seeds taken together (wall times summed, the runs counted)."""
     if not parts:
         raise FarmcoverError("nothing to merge")
     seeds = {p["meta"]["seeds"] for p in parts}
     if len(seeds) != 1:
         raise FarmcoverError(f"the runs played different seeds: {', '.join(sorted(seeds))}")
-    out: dict[str, Any] = {"meta": dict(parts[0]["meta"]), "study": {}, "multi": {}}
-    out["meta"]["wall_s"] = round(sum(p["meta"]["wall_s"] for p in parts), 1)
-    out["meta"]["runs"] = len(parts)
+    meta = dict(parts[0]["meta"])
+    meta["wall_s"] = round(sum(p["meta"]["wall_s"] for p in parts), 1)
+    meta["runs"] = len(parts)
+    return meta
+
+
+def wall_line(meta: dict[str, Any]) -> str:
+    """The closing line of a report: its wall time, and over how many runs it is summed."""
+    runs = f", summed over {meta['runs']} runs that shared them" if meta.get("runs", 1) > 1 else ""
+    return f"Wall time {meta['wall_s']} s on {meta['cpu_count']} cores ({meta['machine']}){runs}."
+
+
+def merge_results(parts: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One result from several runs of :func:`run_study` on the same seeds (rows of a task are united)."""
+    out: dict[str, Any] = {"meta": merged_meta(parts), "study": {}, "multi": {}}
     for part in parts:
         if part["meta"].get("multi_episodes"):
             out["meta"]["multi_episodes"] = part["meta"]["multi_episodes"]
@@ -492,8 +508,7 @@ def results_markdown(results: dict[str, Any]) -> str:
                     f"{_fmt(r['ratio_max'], 3)} |"
                 )
         out.append("")
-    runs = f", summed over {meta['runs']} runs that shared them" if meta.get("runs", 1) > 1 else ""
-    out.append(f"Wall time {meta['wall_s']} s on {meta['cpu_count']} cores ({meta['machine']}){runs}.")
+    out.append(wall_line(meta))
     return "\n".join(out) + "\n"
 
 
