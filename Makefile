@@ -3,6 +3,8 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# the extras installed into .venv: EXTRAS=dev,ray adds Ray/RLlib (docs/distributed.md; .ci/run does)
+EXTRAS ?= dev
 # Threads: one torch/BLAS thread is faster and steadier on small machines (see docs/install.md).
 export OMP_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
@@ -17,7 +19,7 @@ help:  ## list the targets
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[$(EXTRAS)]'
 	$(BIN)/python -m farmcover.train.warmup scenarios/two_drones.yaml
 	touch $(STAMP)
 
@@ -27,10 +29,10 @@ warm: $(STAMP)  ## compile (or load) the numba kernels of make train again, e.g.
 	$(BIN)/python -m farmcover.train.warmup scenarios/two_drones.yaml
 
 test: $(STAMP)  ## run the test suite
-	$(BIN)/python -m pytest -n 2 -q
+	$(BIN)/python -m pytest -n 2 --dist loadgroup -q
 
 test-fast: $(STAMP)  ## tests without the slow regression checks
-	$(BIN)/python -m pytest -n 2 -q -m "not slow"
+	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m "not slow"
 
 lint: $(STAMP)  ## ruff lint + format check, mypy
 	$(BIN)/ruff check farmcover tests

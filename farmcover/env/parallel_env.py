@@ -167,7 +167,9 @@ class FarmcoverParallelEnv(ParallelEnv):
         self._observation_spaces = {
             a: spaces.Box(base.low, base.high, dtype=base.dtype) for a in self.possible_agents
         }
-        self._action_spaces = {a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents}
+        self._action_spaces: dict[str, spaces.Discrete] = {
+            a: spaces.Discrete(N_ACTIONS) for a in self.possible_agents
+        }
         H, W = self.sim.H, self.sim.W
         self.state_space = spaces.Box(0.0, 1.0, shape=((3 + self.k) * H * W,), dtype=np.float32)
         self._actions = np.full((1, self.k), STAY, dtype=np.int64)

@@ -61,7 +61,7 @@ def observation_space(scenario: Scenario) -> gym.Space:
 def spaces_env(scenario: Scenario, obs_space: gym.Space | None = None) -> DummyVecEnv:
     """A one-slot VecEnv with the scenario's spaces and no simulator behind it."""
     space = obs_space if obs_space is not None else observation_space(scenario)
-    act = gym.spaces.Discrete(N_ACTIONS)
+    act: gym.spaces.Discrete = gym.spaces.Discrete(N_ACTIONS)
     return DummyVecEnv([lambda: _SpacesOnly(space, act)])
 
 
