@@ -201,20 +201,11 @@ class RunCallback(BaseCallback):
 
     def _keep_if_best(self, ev: QuickEval, steps: int) -> None:
         """Save ``best_model.zip`` when the evaluation beats the best so far (PPO can collapse late)."""
-        score = _score(ev)
-        if self.best_score is not None and score <= self.best_score:
-            return
-        self.best_score = score
-        run_dir = self.checkpoint_dir.parent
-        save_model_atomic(self.model, run_dir / "best_model.zip")  # type: ignore[arg-type]
-        self.best_steps = steps
-        info = {
-            "timesteps": steps,
-            "stage": self.stage.name,
-            "wall_s": round(self.wall_s(), 3),
-            **ev.as_dict(),
-        }
-        write_text_atomic(run_dir / "best_model.json", json.dumps(info, indent=2))
+        score = keep_if_best(
+            self.checkpoint_dir.parent, self.model, ev, steps, self.stage.name, self.wall_s(), self.best_score
+        )
+        if score is not None:
+            self.best_score, self.best_steps = score, steps
 
     def evaluate(self, steps: int | None = None) -> QuickEval:
         """Play ``eval_episodes`` held-out episodes of the stage with the current policy."""
@@ -251,6 +242,26 @@ class RunCallback(BaseCallback):
         if self.phase is not None:
             self.phase.update(int(self.training_env.num_envs))
         return not (self.stop_requested or self.advance)
+
+
+def keep_if_best(
+    run_dir: Path,
+    model: Any,
+    ev: QuickEval,
+    steps: int,
+    stage: str,
+    wall_s: float,
+    best: tuple[float, float, float] | None,
+) -> tuple[float, float, float] | None:
+    """Write ``best_model.zip`` (``model``) and ``best_model.json`` in ``run_dir`` when ``ev`` beats ``best``;
+    the new best score, or None when ``ev`` does not beat it."""
+    score = _score(ev)
+    if best is not None and score <= best:
+        return None
+    save_model_atomic(model, run_dir / "best_model.zip")
+    info = {"timesteps": steps, "stage": stage, "wall_s": round(wall_s, 3), **ev.as_dict()}
+    write_text_atomic(run_dir / "best_model.json", json.dumps(info, indent=2))
+    return score
 
 
 def _score(ev: QuickEval) -> tuple[float, float, float]:

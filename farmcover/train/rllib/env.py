@@ -1,0 +1,72 @@
+"""The RLlib environment of ``farmcover train --backend rllib``: a thin ``MultiAgentEnv`` over farmcover_v0.
+
+RLlib's own PettingZoo wrapper (``ParallelPettingZooEnv``) fails RLlib's ``check_env`` (ray#39453) and
+rebuilds its dicts every step; :class:`FarmcoverMultiAgentEnv` keeps farmcover_v0's agent names, spaces,
+rewards and end-of-episode flags and adds only RLlib's ``"__all__"`` keys. Every drone is an agent; all
+agents map to one policy id (:data:`POLICY_ID`). RLlib keeps the observations it is handed in its episode
+buffers, so the env copies them (farmcover_v0's default).
+
+``env_config`` carries the training scenario (guidance shaping applied), the stage's clouds and the run's
+field grid, so a worker on another node needs neither the scenario file nor the field file.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ray.rllib.env.multi_agent_env import MultiAgentEnv
+
+__all__ = ["ENV_NAME", "POLICY_ID", "FarmcoverMultiAgentEnv", "env_config", "register"]
+
+#: the policy id every drone maps to
+POLICY_ID = "shared"
+#: the name the env is registered under with Ray Tune's registry
+ENV_NAME = "farmcover_v0_rllib"
+
+
+def env_config(scenario: Any, clouds: Any, grid: Any) -> dict[str, Any]:
+    """The ``env_config`` of a stage: the training scenario, its clouds (None: the scenario's) and grid."""
+    from farmcover.train.model import training_scenario
+
+    return {"scenario": training_scenario(scenario), "clouds": clouds, "grid": grid}
+
+
+class FarmcoverMultiAgentEnv(MultiAgentEnv):
+    """farmcover_v0 as an RLlib ``MultiAgentEnv`` (see the module docstring)."""
+
+    def __init__(self, config: dict[str, Any] | None = None) -> None:
+        super().__init__()
+        from farmcover.env.parallel_env import FarmcoverParallelEnv
+
+        cfg = dict(config or {})
+        self.env = FarmcoverParallelEnv(cfg["scenario"], clouds=cfg.get("clouds"), grid=cfg.get("grid"))
+        names: list[str] = list(self.env.possible_agents)
+        self.possible_agents = list(names)
+        self.agents = list(names)
+        self.observation_spaces = {a: self.env.observation_space(a) for a in names}
+        self.action_spaces = {a: self.env.action_space(a) for a in names}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        obs, infos = self.env.reset(seed=seed, options=options)
+        self.agents = list(self.possible_agents)
+        return obs, infos
+
+    def step(self, action_dict: dict[Any, Any]) -> tuple[dict, dict, dict, dict, dict]:  # type: ignore[override]
+        obs, rewards, terms, truncs, infos = self.env.step(action_dict)
+        done = bool(next(iter(terms.values()))) if terms else True
+        cut = bool(next(iter(truncs.values()))) if truncs else False
+        terms["__all__"] = done
+        truncs["__all__"] = cut
+        if done or cut:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def register() -> None:
+    """Register :class:`FarmcoverMultiAgentEnv` under :data:`ENV_NAME` (in the driver; Ray ships it)."""
+    from ray.tune.registry import register_env
+
+    register_env(ENV_NAME, lambda cfg: FarmcoverMultiAgentEnv(dict(cfg)))
