@@ -77,8 +77,12 @@ def run_fields(
     models: Sequence[str] = ("wind", "stochastic"),
     scenario_dir: str | Path | None = None,
     progress: Callable[[str], None] | None = None,
+    play: Callable[..., dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Play every field case with every planner (and the two_drones policy when shipped).
+
+    ``play`` plays one row, with :func:`evaluate_method`'s signature (that function when None; ``--ray``
+    passes :func:`farmcover.distributed.evaluate.run_rows_on_ray`'s).
 
     Returns a JSON-ready dict: ``meta`` and ``cases`` (one entry per field, shadow model and drone count,
     with the grid size, the lower bound and one row per method).
@@ -93,6 +97,7 @@ def run_fields(
         check_planner(n, "--planners")
     sdir = Path(scenario_dir) if scenario_dir is not None else scenarios_dir()
     say = progress or (lambda _line: None)
+    play_row = play or evaluate_method
     policy_path, policy_sc = _shipped_policy(policy_dir, sdir)
     t_start = time.perf_counter()
     cases: list[dict[str, Any]] = []
@@ -105,11 +110,11 @@ def run_fields(
                 continue
             rows: dict[str, dict[str, Any]] = {}
             for n in names:
-                rows[n] = evaluate_method(sc, n, episodes, seed, grid=grid)
+                rows[n] = play_row(sc, n, episodes, seed, grid=grid)
                 say(_case_line(stem, model, k, n, rows[n]))
             if policy_path is not None and policy_sc is not None:
                 psc = _policy_scenario(sc, policy_sc)
-                rows["ppo"] = evaluate_method(psc, "ppo", episodes, seed, policy_path=policy_path, grid=grid)
+                rows["ppo"] = play_row(psc, "ppo", episodes, seed, policy_path=policy_path, grid=grid)
                 rows["ppo"]["policy"] = str(policy_path)
                 say(_case_line(stem, model, k, "ppo", rows["ppo"]))
             cases.append(_case(stem, path, base, grid, model, k, rows))

@@ -118,7 +118,12 @@ def scenarios_dir() -> Path:
     return Path(__file__).resolve().parents[2] / "scenarios"
 
 
-def _row(summary: dict[str, Any], wall_s: float) -> dict[str, Any]:
+#: environments a row steps together (the wave size of its rollout; ``--ray`` cuts seeds at its multiples)
+ROW_BATCH = 256
+
+
+def summary_row(summary: dict[str, Any], wall_s: float) -> dict[str, Any]:
+    """A row of the tables: the :data:`ROW_KEYS` of ``summary``, the worst ratio and ``wall_s``."""
     row = {k: summary.get(k) for k in ROW_KEYS}
     row["ratio_max"] = (
         row["steps_max"] / row["lower_bound_mean"]
@@ -137,7 +142,7 @@ def evaluate_method(
     policy_path: Path | None = None,
     *,
     grid: Any = None,
-    batch: int = 256,
+    batch: int = ROW_BATCH,
 ) -> dict[str, Any]:
     """One row: planner ``method`` (or the learned policy at ``policy_path``) on ``episodes`` seeds."""
     from farmcover.evaluate import rollout, summarize
@@ -152,7 +157,7 @@ def evaluate_method(
         policy = get_planner(method)
     t0 = time.perf_counter()
     eps = rollout(scenario, policy, episodes, seed=seed, batch=min(batch, episodes), grid=grid)
-    return _row(summarize(eps), time.perf_counter() - t0)
+    return summary_row(summarize(eps), time.perf_counter() - t0)
 
 
 def _own(rows: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
@@ -221,6 +226,7 @@ def run_study(
     scenario_dir: str | Path | None = None,
     progress: Callable[[str], None] | None = None,
     variant_planners: Sequence[str] | None = None,
+    play: Callable[..., dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Play the study's tasks (and the multi-drone ones) with every planner and the shipped policies.
 
@@ -236,6 +242,8 @@ def run_study(
         scenario_dir: where the scenario files are (the repository's ``scenarios/`` when None).
         progress: called with one line per finished row.
         variant_planners: planners also played under the ``FORECAST_VARIANTS`` (``planners`` when None).
+        play: plays one row, with :func:`evaluate_method`'s signature (that function when None; ``--ray``
+            passes :func:`farmcover.distributed.evaluate.run_rows_on_ray`'s).
 
     Returns:
         A JSON-ready dict: ``meta``, ``study`` (task -> published values, scenario, rows) and ``multi``
@@ -261,6 +269,7 @@ def run_study(
         pdir=Path(policy_dir) if policy_dir is not None else None,
         say=progress or (lambda _line: None),
         variant_planners=variant_planners,
+        play=play or evaluate_method,
     )
     t_start = time.perf_counter()
     study = run.study_tasks()
@@ -298,6 +307,7 @@ class _StudyRun:
     pdir: Path | None
     say: Callable[[str], None]
     variant_planners: Sequence[str] | None
+    play: Callable[..., dict[str, Any]]
 
     def study_tasks(self) -> dict[str, Any]:
         """The ``study`` part of the result: every chosen task, in order."""
@@ -338,7 +348,7 @@ class _StudyRun:
         self, sc: Any, method: str, episodes: int | None = None, policy: Path | None = None
     ) -> dict[str, Any]:
         eps = self.episodes if episodes is None else episodes
-        return evaluate_method(sc, method, eps, self.seed, policy_path=policy)
+        return self.play(sc, method, eps, self.seed, policy_path=policy)
 
     def policy_rows(self, task: str, stem: str, sc: Any) -> dict[str, dict[str, Any]]:
         """The task's own policy first, then the variants (other observations or training, same episodes)."""

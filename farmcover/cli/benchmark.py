@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -198,6 +199,26 @@ def _read_json(paths: list[Path]) -> list[dict]:
         raise FarmcoverError(f"--merge: cannot read {exc}") from None
 
 
+RAY_OPTION = typer.Option(
+    False, "--ray", help="Play the rows' episodes as Ray tasks (the same seeds and numbers; farmcover[ray])."
+)
+ADDRESS_OPTION = typer.Option(
+    None,
+    "--address",
+    help="With --ray: 'auto' or HOST:PORT of a Ray head's GCS; default: a local Ray instance on 127.0.0.1.",
+)
+RAY_TASKS_OPTION = typer.Option(
+    None, "--ray-tasks", help="With --ray: at most this many tasks per row (default: one per wave)."
+)
+
+
+def _on_ray(run: Any, address: str | None, tasks: int | None, say: Any) -> dict[str, Any]:
+    """``run(play, progress)`` with every row's episodes on Ray (docs/distributed.md)."""
+    from farmcover.distributed.evaluate import run_rows_on_ray
+
+    return run_rows_on_ray(run, address=address, tasks=tasks, say=say)
+
+
 def _planner_list(text: str | None) -> list[str] | None:
     return [p.strip() for p in text.split(",") if p.strip()] if text else None
 
@@ -223,12 +244,18 @@ def study(
     merge: list[Path] = typer.Option(
         [], "--merge", help="Merge the study.json of earlier runs (same seeds) instead of playing."
     ),
+    use_ray: bool = RAY_OPTION,
+    address: str | None = ADDRESS_OPTION,
+    ray_tasks: int | None = RAY_TASKS_OPTION,
 ) -> None:
     """The source study's 6×6 experiments (Table 4.1) beside every planner and the shipped policies."""
     from farmcover.benchmark.study import merge_results, results_markdown, run_study, write_results
+    from farmcover.distributed.evaluate import check_ray_options
 
     def say(line: str) -> None:
         typer.echo(line, err=True)
+
+    check_ray_options(use_ray, address, ray_tasks)
 
     if merge:
         results = merge_results(_read_json(merge))
@@ -237,17 +264,22 @@ def study(
                 say(f"wrote {p}")
         typer.echo(json.dumps(results, default=str) if as_json else results_markdown(results))
         return
-    results = run_study(
-        episodes,
-        seed,
-        planners=_planner_list(planners),
-        policy_dir=policy_dir,
-        tasks=_planner_list(tasks),
-        variant_planners=_planner_list(variant_planners),
-        multi=multi,
-        multi_episodes=multi_episodes,
-        progress=say,
-    )
+
+    def run(play: Any, progress: Any) -> dict[str, Any]:
+        return run_study(
+            episodes,
+            seed,
+            planners=_planner_list(planners),
+            policy_dir=policy_dir,
+            tasks=_planner_list(tasks),
+            variant_planners=_planner_list(variant_planners),
+            multi=multi,
+            multi_episodes=multi_episodes,
+            progress=progress,
+            play=play,
+        )
+
+    results = _on_ray(run, address, ray_tasks, say) if use_ray else run(None, say)
     if out:
         for p in write_results(results, out, "study"):
             say(f"wrote {p}")
@@ -268,20 +300,28 @@ def fields(
     merge: list[Path] = typer.Option(
         [], "--merge", help="Merge the fields.json of earlier runs (same seeds) instead of playing."
     ),
+    use_ray: bool = RAY_OPTION,
+    address: str | None = ADDRESS_OPTION,
+    ray_tasks: int | None = RAY_TASKS_OPTION,
 ) -> None:
     """Real fields (scenarios/fields_bench): 2 and 4 drones, wind and stochastic shadows, every planner."""
     from farmcover.benchmark.fields import merge_results, results_markdown, run_fields, write_results
+    from farmcover.distributed.evaluate import check_ray_options
 
     def say(line: str) -> None:
         typer.echo(line, err=True)
 
+    def run(play: Any, progress: Any) -> dict[str, Any]:
+        return run_fields(
+            episodes, seed, planners=_planner_list(planners), policy_dir=policy_dir, progress=progress,
+            fields=_planner_list(field_names), play=play,
+        )  # fmt: skip
+
+    check_ray_options(use_ray, address, ray_tasks)
     if merge:
         results = merge_results(_read_json(merge))
     else:
-        results = run_fields(
-            episodes, seed, planners=_planner_list(planners), policy_dir=policy_dir, progress=say,
-            fields=_planner_list(field_names),
-        )  # fmt: skip
+        results = _on_ray(run, address, ray_tasks, say) if use_ray else run(None, say)
     if out:
         for p in write_results(results, out, "fields"):
             say(f"wrote {p}")

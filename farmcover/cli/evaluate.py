@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import typer
+
+from farmcover.distributed.evaluate import ADDRESS_HELP as RAY_ADDRESS_HELP
+from farmcover.distributed.evaluate import TASKS_HELP as RAY_TASKS_HELP
+from farmcover.distributed.evaluate import check_ray_options
 
 
 def make_policy(scenario: Any, planner: str | None, **options: Any) -> Any:
@@ -53,11 +58,26 @@ def with_forecast(scenario: Any, mode: str | None, oracle_steps: int | None) -> 
     return scenario.with_updates(forecast=section)
 
 
-def report(scenario: Any, policy: Any, label: str, episodes: int, seed: int, as_json: bool) -> dict[str, Any]:
-    """Roll ``policy`` out and print the summary (JSON object or a table); returns the summary."""
+def report(
+    scenario: Any,
+    policy: Any,
+    label: str,
+    episodes: int,
+    seed: int,
+    as_json: bool,
+    play: Callable[[Any, int, int], list[Any]] | None = None,
+) -> dict[str, Any]:
+    """Roll ``policy`` out and print the summary (JSON object or a table); returns the summary.
+
+    ``play(scenario, episodes, seed)`` plays the episodes instead of a local rollout of ``policy``
+    (``--ray``: :func:`farmcover.distributed.evaluate.rollout_on_ray`, the same episodes on Ray tasks).
+    """
     from farmcover.evaluate import rollout, summarize
 
-    metrics = rollout(scenario, policy, episodes=episodes, seed=seed)
+    if play is not None:
+        metrics = play(scenario, episodes, seed)
+    else:
+        metrics = rollout(scenario, policy, episodes=episodes, seed=seed)
     summary = summarize(metrics)
     from farmcover.sim.registry import forecast_label
 
@@ -111,6 +131,11 @@ def evaluate(
     oracle_steps: int | None = typer.Option(
         None, "--oracle-steps", min=1, help="With --forecast oracle: steps of the true future shown."
     ),
+    use_ray: bool = typer.Option(
+        False, "--ray", help="Play the episodes as Ray tasks (the same seeds and numbers; farmcover[ray])."
+    ),
+    address: str | None = typer.Option(None, "--address", help=RAY_ADDRESS_HELP),
+    ray_tasks: int | None = typer.Option(None, "--ray-tasks", help=RAY_TASKS_HELP),
 ) -> None:
     """Evaluate a planner or a trained policy on fixed seeds: steps to full coverage, flight time, energy."""
     from farmcover.config import load_scenario
@@ -123,6 +148,7 @@ def evaluate(
         return
     if scenario is None:
         raise ScenarioError("evaluate: give a scenario file")
+    check_ray_options(use_ray, address, ray_tasks)
     if gif is not None:
         from farmcover.atomic import check_writable
 
@@ -132,7 +158,10 @@ def evaluate(
     n = episodes if episodes is not None else sc.evaluation.episodes
     s = seed if seed is not None else sc.evaluation.seed
     label = str(planner) if policy_path is None else f"policy {policy_path}"
-    report(sc, policy, label, n, s, as_json)
+    play = None
+    if use_ray:
+        play = ray_player(planner, policy_path, trust_model, sc.evaluation.deterministic, address, ray_tasks)
+    report(sc, policy, label, n, s, as_json, play=play)
     if gif is not None:
         from farmcover.render import save_gif
         from farmcover.render.episode import episode_frames
@@ -140,6 +169,28 @@ def evaluate(
         save_gif(episode_frames(sc, policy, s), gif)
         if not as_json:
             typer.echo(f"wrote {gif}")
+
+
+def ray_player(
+    planner: str | None,
+    policy_path: Path | None,
+    trust_model: bool,
+    deterministic: bool,
+    address: str | None,
+    tasks: int | None,
+) -> Callable[[Any, int, int], list[Any]]:
+    """``play(scenario, episodes, seed)`` on Ray tasks, each making the policy itself (see :func:`report`)."""
+    from farmcover.distributed.evaluate import PolicySpec, rollout_on_ray
+
+    if policy_path is not None:
+        spec = PolicySpec.of_file(policy_path, trust_model=trust_model, deterministic=deterministic)
+    else:
+        spec = PolicySpec.of_planner(str(planner))
+
+    def play(scenario: Any, episodes: int, seed: int) -> list[Any]:
+        return rollout_on_ray(scenario, spec, episodes, seed, address=address, tasks=tasks)
+
+    return play
 
 
 def register(app: typer.Typer) -> None:
