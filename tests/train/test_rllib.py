@@ -219,6 +219,35 @@ def test_an_unreachable_address_is_one_error_line_within_30_s(tmp_path: Path) ->
     assert not (tmp_path / "run").exists()  # nothing written before Ray was reached
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("ray")
+def test_same_seed_same_weights_with_two_env_runners(tmp_path: Path) -> None:
+    _require_ray()
+    import torch
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    from farmcover.distributed.cluster import connect
+    from farmcover.train.rllib.runner import train_rllib
+
+    sc = load_scenario(write_scenario(tmp_path, SMALL_YAML))
+    weights = []
+    with connect(None, num_cpus=2):
+        for name, seed in (("a", None), ("b", None), ("c", 11)):
+            r = train_rllib(
+                sc,
+                tmp_path / name,
+                timesteps=1024,
+                seed=seed,
+                env_runners=2,
+                envs_per_runner=2,
+                progress=False,
+            )
+            weights.append(load_from_zip_file(str(r.model_path), load_data=False)[1]["policy"])
+    a, b, c = weights
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not all(torch.equal(a[k], c[k]) for k in a)
+
+
 class _Uniform:
     """Uniformly random moves (seeded): the baseline a trained policy must beat."""
 

@@ -65,8 +65,17 @@ class FarmcoverMultiAgentEnv(MultiAgentEnv):
         self.env.close()
 
 
+_registered: list[bool] = []
+
+
+def _make(cfg: Any) -> FarmcoverMultiAgentEnv:
+    return FarmcoverMultiAgentEnv(dict(cfg))
+
+
 def register() -> None:
-    """Register :class:`FarmcoverMultiAgentEnv` under :data:`ENV_NAME` (in the driver; Ray ships it)."""
+    """Register :class:`FarmcoverMultiAgentEnv` under :data:`ENV_NAME`, once per driver (Ray ships it)."""
     from ray.tune.registry import register_env
 
-    register_env(ENV_NAME, lambda cfg: FarmcoverMultiAgentEnv(dict(cfg)))
+    if not _registered:
+        register_env(ENV_NAME, _make)
+        _registered.append(True)
