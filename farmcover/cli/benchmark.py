@@ -200,7 +200,9 @@ def _read_json(paths: list[Path]) -> list[dict]:
 
 
 RAY_OPTION = typer.Option(
-    False, "--ray", help="Play the rows' episodes as Ray tasks (the same seeds and numbers; farmcover[ray])."
+    False,
+    "--ray",
+    help="Play the rows' episodes as Ray tasks (the same seeds and numbers; the farmcover\\[ray] extra).",
 )
 ADDRESS_OPTION = typer.Option(
     None,

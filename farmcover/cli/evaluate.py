@@ -132,7 +132,9 @@ def evaluate(
         None, "--oracle-steps", min=1, help="With --forecast oracle: steps of the true future shown."
     ),
     use_ray: bool = typer.Option(
-        False, "--ray", help="Play the episodes as Ray tasks (the same seeds and numbers; farmcover[ray])."
+        False,
+        "--ray",
+        help="Play the episodes as Ray tasks (the same seeds and numbers; the farmcover\\[ray] extra).",
     ),
     address: str | None = typer.Option(None, "--address", help=RAY_ADDRESS_HELP),
     ray_tasks: int | None = typer.Option(None, "--ray-tasks", help=RAY_TASKS_HELP),
