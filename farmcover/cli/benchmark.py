@@ -330,6 +330,52 @@ def fields(
     typer.echo(json.dumps(results, default=str) if as_json else results_markdown(results))
 
 
+@benchmark_app.command("rllib")
+def rllib(
+    scenario: Path = typer.Argument(
+        Path("scenarios/bench/two_drones_noguide.yaml"), help="Scenario (its PPO settings and train batch)."
+    ),
+    runners: str = typer.Option("1,2", "--runners", help="Comma-separated env-runner counts to time."),
+    rounds: int = typer.Option(5, "--rounds", min=1, help="Timed rounds after one untimed round each."),
+    pettingzoo_wrapper: bool = typer.Option(
+        True, "--pettingzoo-wrapper/--no-pettingzoo-wrapper", help="Also time RLlib's ParallelPettingZooEnv."
+    ),
+    address: str | None = ADDRESS_OPTION,
+    as_json: bool = typer.Option(False, "--json", help="Print the results as one JSON object."),
+) -> None:
+    """RLlib's sampling with 1 and 2 env runners beside the SB3 route, and a projection to more runners."""
+    import os
+
+    from farmcover.benchmark.rllib import measure, render
+    from farmcover.config import load_scenario
+    from farmcover.distributed.cluster import connect
+    from farmcover.errors import ScenarioError
+
+    try:
+        counts = tuple(sorted({int(x) for x in runners.split(",") if x.strip()}))
+    except ValueError:
+        raise ScenarioError(f"--runners: comma-separated positive integers (got {runners!r})") from None
+    if not counts or counts[0] < 1:
+        raise ScenarioError(f"--runners: comma-separated positive integers (got {runners!r})")
+    sc = load_scenario(scenario)
+    # every contender's runners exist at once (interleaved rounds): one CPU each, RLlib's PettingZoo one too
+    cpus = sum(counts) + int(pettingzoo_wrapper)
+    with connect(address, num_cpus=cpus):
+        result = measure(
+            sc,
+            runners=counts,
+            rounds=rounds,
+            pettingzoo_wrapper=pettingzoo_wrapper,
+            say=lambda line: typer.echo(line, err=True),
+        )
+    load, cores = os.getloadavg(), os.cpu_count() or 1
+    result["meta"] = {"scenario": str(scenario), "rounds": rounds, "load_average": load, "cores": cores}
+    if as_json:
+        typer.echo(json.dumps(result))
+    else:
+        typer.echo(render(result, str(scenario), load, cores))
+
+
 @benchmark_app.command("missions")
 def missions(
     episodes: int = typer.Option(4, "--episodes", min=1, help="Seeds of the wind-shadow flights."),

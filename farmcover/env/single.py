@@ -94,7 +94,7 @@ class SingleDroneEnv(gym.Env[np.ndarray, np.int64]):
         obs, rew, term, trunc, infos = self._par.step({"drone_0": a})
         return obs["drone_0"], rew["drone_0"], term["drone_0"], trunc["drone_0"], infos["drone_0"]
 
-    def render(self) -> np.ndarray | None:
+    def render(self) -> Any:  # an RGB array, or None (gymnasium types it as its RenderFrame)
         return self._par.render()
 
     def close(self) -> None:

@@ -196,6 +196,7 @@ class RllibLoop:
         runners: tuple[int, int],
         prog: Progress,
         say: Any,
+        env_name: str | None = None,
     ) -> None:
         from farmcover.train.load import observation_space, spaces_env
         from farmcover.train.model import build_ppo
@@ -223,6 +224,8 @@ class RllibLoop:
             self.mirror = build_ppo(scenario, spaces_env(scenario, self.obs_space), seed=seed)
         self.k = int(scenario.fleet.count)
         self.algo: Any = None
+        #: the registered env the runners step (farmcover's own MultiAgentEnv unless a benchmark swaps it)
+        self.env_name = env_name
         self._build(self.seed)
 
     @property
@@ -255,7 +258,7 @@ class RllibLoop:
         n_runners, per_runner = self.runners
         return (
             PPOConfig()
-            .environment(ENV_NAME, env_config=env_config(self.scenario, clouds, stage.grid))
+            .environment(self.env_name or ENV_NAME, env_config=env_config(self.scenario, clouds, stage.grid))
             .framework("torch")
             .env_runners(
                 num_env_runners=n_runners,
