@@ -221,7 +221,9 @@ def test_an_unreachable_address_is_one_error_line_within_30_s(tmp_path: Path) ->
 
 @pytest.mark.slow
 @pytest.mark.xdist_group("ray")
-def test_same_seed_same_weights_with_two_env_runners(tmp_path: Path) -> None:
+def test_same_seed_same_weights_when_the_driver_samples(tmp_path: Path) -> None:
+    """Reproducible with ``--env-runners 0``; remote runners' samples arrive in the order they finish
+    (docs/distributed.md)."""
     _require_ray()
     import torch
     from stable_baselines3.common.save_util import load_from_zip_file
@@ -238,7 +240,7 @@ def test_same_seed_same_weights_with_two_env_runners(tmp_path: Path) -> None:
                 tmp_path / name,
                 timesteps=1024,
                 seed=seed,
-                env_runners=2,
+                env_runners=0,
                 envs_per_runner=2,
                 progress=False,
             )
@@ -246,6 +248,16 @@ def test_same_seed_same_weights_with_two_env_runners(tmp_path: Path) -> None:
     a, b, c = weights
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert not all(torch.equal(a[k], c[k]) for k in a)
+
+
+def test_every_runner_environment_plays_its_own_seed() -> None:
+    from farmcover.train.rllib.env import episode_seed
+
+    # RLlib's seeds for 3 runners × 4 environments: training.seed + runner + environment (they repeat)
+    given = [(7 + w + i, w) for w in (1, 2, 3) for i in range(4)]
+    assert len({s for s, _ in given}) < len(given)
+    assert len({episode_seed(s, w) for s, w in given}) == len(given)
+    assert episode_seed(8, 1) == episode_seed(8, 1)
 
 
 class _Uniform:

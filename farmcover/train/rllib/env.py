@@ -6,6 +6,11 @@ rewards and end-of-episode flags and adds only RLlib's ``"__all__"`` keys. Every
 agents map to one policy id (:data:`POLICY_ID`). RLlib keeps the observations it is handed in its episode
 buffers, so the env copies them (farmcover_v0's default).
 
+Seeds: RLlib resets runner ``w``'s ``i``-th environment with ``training.seed + w + i``, so runner 1's second
+environment and runner 2's first would play the same episodes. The env mixes the runner's index into the
+seed it is given (:func:`episode_seed`), which makes every environment's stream its own and keeps a run
+reproducible.
+
 ``env_config`` carries the training scenario (guidance shaping applied), the stage's clouds and the run's
 field grid, so a worker on another node needs neither the scenario file nor the field file.
 """
@@ -16,7 +21,7 @@ from typing import Any
 
 from ray.rllib.env.multi_agent_env import MultiAgentEnv
 
-__all__ = ["ENV_NAME", "POLICY_ID", "FarmcoverMultiAgentEnv", "env_config", "register"]
+__all__ = ["ENV_NAME", "POLICY_ID", "FarmcoverMultiAgentEnv", "env_config", "episode_seed", "register"]
 
 #: the policy id every drone maps to
 POLICY_ID = "shared"
@@ -34,8 +39,9 @@ def env_config(scenario: Any, clouds: Any, grid: Any) -> dict[str, Any]:
 class FarmcoverMultiAgentEnv(MultiAgentEnv):
     """farmcover_v0 as an RLlib ``MultiAgentEnv`` (see the module docstring)."""
 
-    def __init__(self, config: dict[str, Any] | None = None) -> None:
+    def __init__(self, config: dict[str, Any] | None = None, worker_index: int = 0) -> None:
         super().__init__()
+        self.worker_index = int(worker_index)
         from farmcover.env.parallel_env import FarmcoverParallelEnv
 
         cfg = dict(config or {})
@@ -47,7 +53,8 @@ class FarmcoverMultiAgentEnv(MultiAgentEnv):
         self.action_spaces = {a: self.env.action_space(a) for a in names}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
-        obs, infos = self.env.reset(seed=seed, options=options)
+        given = None if seed is None else episode_seed(seed, self.worker_index)
+        obs, infos = self.env.reset(seed=given, options=options)
         self.agents = list(self.possible_agents)
         return obs, infos
 
@@ -65,11 +72,20 @@ class FarmcoverMultiAgentEnv(MultiAgentEnv):
         self.env.close()
 
 
+def episode_seed(seed: int, worker_index: int) -> int:
+    """The seed the env plays with when RLlib gives it ``seed`` on runner ``worker_index``: distinct for
+    every (runner, environment) pair, since RLlib's own ``seed + worker_index + i`` repeats across runners."""
+    import numpy as np
+
+    return int(np.random.SeedSequence([int(seed), int(worker_index)]).generate_state(1)[0])
+
+
 _registered: list[bool] = []
 
 
 def _make(cfg: Any) -> FarmcoverMultiAgentEnv:
-    return FarmcoverMultiAgentEnv(dict(cfg))
+    # RLlib hands an EnvContext: the env config (a dict) carrying the runner's index
+    return FarmcoverMultiAgentEnv(dict(cfg), worker_index=int(getattr(cfg, "worker_index", 0) or 0))
 
 
 def register() -> None:
