@@ -178,6 +178,7 @@ def write_card(
         f"| training wall time | {state['wall_s']:.0f} s on {info['platform']['cpus']} CPU cores, "
         f"{info.get('torch_threads', 1)} torch thread |",
         *_imitation_rows(run_dir, sc),
+        *_trainer_rows(info),
         f"| n_envs × drones | {info['n_envs']} × {info['drones']} |",
         f"| PPO settings | `{json.dumps(info['ppo'], sort_keys=True)}` |",
         f"| network | MLP {list(sc.training.net_arch)} {sc.training.activation}"
@@ -190,6 +191,18 @@ def write_card(
     lines += _evaluation_lines(sc, scenario_path.name, rows, episodes, seed, planners, reproduce)
     write_text_atomic(dest / "MODEL_CARD.md", "\n".join(lines))
     return dest
+
+
+def _trainer_rows(info: dict[str, Any]) -> list[str]:
+    """The trainer's row: stable-baselines3 (the default), or RLlib with its runners (``--backend rllib``)."""
+    if info.get("vec") != "rllib":
+        return [f"| trainer | stable-baselines3 PPO, `--vec {info.get('vec', 'native')}` |"]
+    ray = info.get("rllib", {})
+    return [
+        "| trainer | RLlib PPO (`farmcover train --backend rllib`, docs/distributed.md): "
+        f"{ray.get('env_runners', 0)} env runner(s) × {ray.get('envs_per_runner', 1)} env(s), "
+        f"{ray.get('cluster_cpus', '?')} Ray CPUs |"
+    ]
 
 
 def _evaluation_lines(

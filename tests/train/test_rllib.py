@@ -341,3 +341,14 @@ def test_rllib_state_round_trips_through_weights_only_files(tmp_path: Path) -> N
     torch.save({"learner": {"x": _Uniform(1)}}, evil)
     with pytest.raises(Exception, match="Weights only load failed"):
         load_learner_state(evil)
+
+
+def test_the_model_card_names_the_trainer() -> None:
+    from farmcover.train.card import _trainer_rows
+
+    rllib = {"vec": "rllib", "rllib": {"env_runners": 2, "envs_per_runner": 8, "cluster_cpus": 16}}
+    assert _trainer_rows(rllib) == [
+        "| trainer | RLlib PPO (`farmcover train --backend rllib`, docs/distributed.md): "
+        "2 env runner(s) × 8 env(s), 16 Ray CPUs |"
+    ]
+    assert _trainer_rows({"vec": "native"}) == ["| trainer | stable-baselines3 PPO, `--vec native` |"]
