@@ -80,18 +80,18 @@ def episode_seed(seed: int, worker_index: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(worker_index)]).generate_state(1)[0])
 
 
-_registered: list[bool] = []
-
-
 def _make(cfg: Any) -> FarmcoverMultiAgentEnv:
     # RLlib hands an EnvContext: the env config (a dict) carrying the runner's index
     return FarmcoverMultiAgentEnv(dict(cfg), worker_index=int(getattr(cfg, "worker_index", 0) or 0))
 
 
 def register() -> None:
-    """Register :class:`FarmcoverMultiAgentEnv` under :data:`ENV_NAME`, once per driver (Ray ships it)."""
+    """Register :class:`FarmcoverMultiAgentEnv` under :data:`ENV_NAME` with the Ray instance this driver is
+    connected to (Ray keeps the registry per instance: a new instance needs it again)."""
+    import warnings
+
     from ray.tune.registry import register_env
 
-    if not _registered:
+    with warnings.catch_warnings():  # gymnasium warns when a name is registered a second time
+        warnings.simplefilter("ignore")
         register_env(ENV_NAME, _make)
-        _registered.append(True)
