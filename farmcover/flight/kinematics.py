@@ -118,13 +118,6 @@ def ground_speed(track: FloatArray, airspeed_mps: float, wind: FloatArray) -> fl
     return along + math.sqrt(airspeed_mps**2 - cross**2)
 
 
-@dataclass(frozen=True)
-class _Leg:
-    length_m: float  # straight part flown with a speed profile
-    track: FloatArray  # unit vector
-    cruise_mps: float  # cruise ground speed
-
-
 def _profile(
     length: float, v0: float, v1: float, vc: float, a: float, d: float
 ) -> list[tuple[float, float, float]]:
