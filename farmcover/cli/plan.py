@@ -17,10 +17,18 @@ if TYPE_CHECKING:
 def plan(
     scenario: Path = typer.Argument(..., help="Scenario YAML file."),
     out: Path = typer.Option(..., "--out", help="Output folder (created if missing)."),
-    planner: str = typer.Option(
-        "partition-stc",
+    planner: str | None = typer.Option(
+        None,
         "--planner",
-        help="partition-stc (static, shadow-free plan) or a planner name rolled out for one episode.",
+        help="partition-stc (default; static, shadow-free plan) or a planner rolled out for one episode.",
+    ),
+    policy_path: Path | None = typer.Option(
+        None,
+        "--policy",
+        help="Fly one episode of a trained policy zip (loaded weights-only unless --trust-model).",
+    ),
+    trust_model: bool = typer.Option(
+        False, "--trust-model", help="Load --policy with PPO.load (unpickles it: only for your own files)."
     ),
     formats: str = typer.Option(
         "plan,wpl,kml,geojson,csv,png",
@@ -52,12 +60,26 @@ def plan(
     from farmcover.export.planning import plan_missions
     from farmcover.field import build_grid
 
+    planner = _planner_or_policy(planner, policy_path, trust_model)
     fmts = _check_options(planner, formats, firmware, altitude_step, out)  # before any planning
     sc = load_scenario(scenario)
     grid = build_grid(sc)
     run_seed = sc.evaluation.seed if seed is None else seed
+    policy = None
+    if policy_path is not None:
+        from farmcover.train.load import LearnedPolicy
+
+        policy = LearnedPolicy.from_file(
+            sc, policy_path, trust_model=trust_model, deterministic=sc.evaluation.deterministic
+        )
     missions, planned = plan_missions(
-        sc, grid, planner, run_seed, altitude_step_m=altitude_step, photo_interval_m=photo_interval
+        sc,
+        grid,
+        planner,
+        run_seed,
+        altitude_step_m=altitude_step,
+        photo_interval_m=photo_interval,
+        policy=policy,
     )
     out_dir = prepare_out_dir(out)
     remove_stale_partials(out_dir)  # what a run killed while writing left behind
@@ -72,6 +94,19 @@ def plan(
     _print_table(name, planned, rows, sc.fleet.speed_mps, written, out, missions.flight)
 
 
+def _planner_or_policy(planner: str | None, policy_path: Path | None, trust_model: bool) -> str:
+    """The plan's label: the planner (partition-stc by default), or ``policy <path>`` for ``--policy``."""
+    from farmcover.errors import PlanningError
+
+    if policy_path is not None and planner is not None:
+        raise PlanningError("plan: give either --policy PATH or --planner NAME, not both")
+    if trust_model and policy_path is None:
+        raise PlanningError("plan: --trust-model is only read with --policy PATH")
+    if policy_path is not None:
+        return f"policy {policy_path}"
+    return "partition-stc" if planner is None else planner
+
+
 def _check_options(planner: str, formats: str, firmware: str, altitude_step: float, out: Path) -> Any:
     """The export formats asked for; bad options are refused here, before the scenario is read."""
     from farmcover.errors import ExportError
@@ -80,7 +115,8 @@ def _check_options(planner: str, formats: str, firmware: str, altitude_step: flo
     from farmcover.planners import check_planner
 
     fmts = parse_formats(formats)
-    check_planner(planner, "--planner")
+    if not planner.startswith("policy "):
+        check_planner(planner, "--planner")
     if firmware not in FIRMWARE:
         raise ExportError(f"--firmware: unknown firmware {firmware!r} (choose from {', '.join(FIRMWARE)})")
     if altitude_step < 0:

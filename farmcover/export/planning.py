@@ -84,9 +84,10 @@ def _static_coverage(grid: FieldGrid, paths: list[NDArray[np.int64]]) -> float:
 
 
 def rollout_paths(
-    scenario: Scenario, grid: FieldGrid, planner: str, seed: int
+    scenario: Scenario, grid: FieldGrid, planner: str, seed: int, policy: Any = None
 ) -> tuple[list[NDArray[np.int64]], float, int]:
-    """Each drone's cells, step by step, in one episode of ``planner`` on ``seed``.
+    """Each drone's cells, step by step, in one episode of ``planner`` (or of ``policy``, a trained policy
+    object, when given) on ``seed``.
 
     The episode is the one :func:`farmcover.evaluate.rollout` plays with that seed (it is played there).
 
@@ -97,12 +98,15 @@ def rollout_paths(
     from farmcover.evaluate import rollout
     from farmcover.planners import get_planner
 
-    try:
-        policy = get_planner(planner)
-    except ModuleNotFoundError as exc:
-        if not (exc.name or "").startswith("farmcover."):
-            raise
-        raise PlanningError(f"--planner: {planner!r} is not available in this version of farmcover") from None
+    if policy is None:
+        try:
+            policy = get_planner(planner)
+        except ModuleNotFoundError as exc:
+            if not (exc.name or "").startswith("farmcover."):
+                raise
+            raise PlanningError(
+                f"--planner: {planner!r} is not available in this version of farmcover"
+            ) from None
     trace: list[NDArray[np.int64]] = []
 
     def record(sim: Sim, *_: Any) -> None:
@@ -117,14 +121,20 @@ def rollout_paths(
 
 
 def plan_paths(
-    scenario: Scenario, grid: FieldGrid, planner: str = "partition-stc", seed: int = 0
+    scenario: Scenario, grid: FieldGrid, planner: str = "partition-stc", seed: int = 0, policy: Any = None
 ) -> PlannedPaths:
-    """The cell path of every drone for ``planner`` (see the module docstring for each mode).
+    """The cell path of every drone for ``planner`` (see the module docstring for each mode); with
+    ``policy`` (a trained policy, :class:`farmcover.train.LearnedPolicy`) one episode of it on ``seed``,
+    labelled ``planner``.
 
     Raises:
         PlanningError: unknown planner name (from :func:`farmcover.planners.get_planner`).
     """
     from farmcover.planners import check_planner
+
+    if policy is not None:
+        paths, coverage, steps = rollout_paths(scenario, grid, planner, seed, policy)
+        return PlannedPaths(paths, None, planner, "rollout", coverage, {"steps": steps, "seed": seed})
 
     check_planner(planner, "--planner")
     k = scenario.fleet.count
@@ -172,11 +182,13 @@ def plan_missions(
     *,
     altitude_step_m: float = 0.0,
     photo_interval_m: float | None = None,
+    policy: Any = None,
 ) -> tuple[MissionSet, PlannedPaths]:
     """Plan (or roll out) every drone's path and turn it into missions at the scenario's altitude and speed.
 
     ``altitude_step_m`` raises drone ``i`` by ``i · altitude_step_m`` above the scenario's altitude;
-    ``photo_interval_m`` spaces the WPML photos (default one cell, 0 for none). Missions are flown through
+    ``photo_interval_m`` spaces the WPML photos (default one cell, 0 for none). ``policy``: fly one episode
+    of a trained policy instead (``planner`` is then its label). Missions are flown through
     ``fleet.flight`` (the ``mavic3m`` preset when unset) and split into sorties where one battery does not
     last (:func:`farmcover.flight.plan_sorties`).
 
@@ -196,7 +208,7 @@ def plan_missions(
         check_battery(
             launch_distance_m(scenario, grid), scenario.altitude_m, scenario.fleet.speed_mps, flight
         )
-    planned = plan_paths(scenario, grid, planner, seed)
+    planned = plan_paths(scenario, grid, planner, seed, policy)
     with _in_scenario(scenario):
         missions = build_missions(
             grid,

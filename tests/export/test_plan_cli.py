@@ -96,6 +96,8 @@ def test_plan_json_summary_and_format_choice(anchored: Path, tmp_path: Path, cap
         (["--planner", "teleport"], "--planner: unknown planner 'teleport'"),
         (["--firmware", "betaflight"], "--firmware: unknown firmware 'betaflight'"),
         (["--altitude-step", "-5"], "--altitude-step: must be 0 or more metres (got -5)"),
+        (["--policy", "p.zip", "--planner", "stc"], "give either --policy PATH or --planner NAME, not both"),
+        (["--trust-model"], "--trust-model is only read with --policy PATH"),
     ],
 )
 def test_bad_options_are_one_line_errors(anchored: Path, tmp_path: Path, capsys, args, message) -> None:
@@ -235,6 +237,29 @@ def test_rolled_out_planner_plays_the_evaluated_episode(tmp_path: Path) -> None:
     for m, path in zip(missions.missions, planned.paths, strict=True):
         # every recorded step is flown or held: moves × step time + holds = steps × step time
         assert m.length_m / 10 + m.hold_s.sum() / 2 == pytest.approx(len(path) - 1)
+
+
+def test_a_trained_policy_flies_the_episode_evaluate_scores(
+    scenarios_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """``farmcover plan --policy`` flies one episode of the policy: the one ``evaluate --policy`` plays."""
+    from farmcover.evaluate.rollout import rollout
+    from farmcover.train import LearnedPolicy
+
+    scenario = scenarios_dir / "two_drones.yaml"
+    model = scenarios_dir.parent / "policies" / "two_drones" / "model.zip"
+    out = tmp_path / "missions"
+    assert (
+        main(["plan", str(scenario), "--policy", str(model), "--out", str(out), "--seed", "3", "--json"]) == 0
+    )
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["planner"] == f"policy {model}" and summary["mode"] == "rollout" and summary["seed"] == 3
+    sc = load_scenario(scenario)
+    policy = LearnedPolicy.from_file(sc, model, deterministic=sc.evaluation.deterministic)
+    (episode,) = rollout(sc, policy, 1, seed=3, batch=1)
+    assert summary["coverage"] == round(episode.coverage, 4)
+    # one QGroundControl mission per drone
+    assert len([p for p in out.iterdir() if p.suffix == ".plan"]) == sc.fleet.count
 
 
 def test_missing_out_is_a_usage_error(anchored: Path, capsys) -> None:
