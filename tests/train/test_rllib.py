@@ -352,3 +352,27 @@ def test_the_model_card_names_the_trainer() -> None:
         "2 env runner(s) × 8 env(s), 16 Ray CPUs |"
     ]
     assert _trainer_rows({"vec": "native"}) == ["| trainer | stable-baselines3 PPO, `--vec native` |"]
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("ray")
+def test_a_curriculum_moves_to_its_next_stage_with_the_learner_carried_over(tmp_path: Path) -> None:
+    _require_ray()
+    from farmcover.train.rllib.runner import train_rllib
+
+    text = SMALL_YAML.replace("observation: {preset: study}", "observation: {preset: egocentric}").replace(
+        "  eval_episodes: 4\n",
+        "  eval_episodes: 4\n  curriculum:\n"
+        "    - {name: clear, clouds: {model: none}, completion_threshold: 0.99, max_timesteps: 1024}\n"
+        "    - {name: moving, clouds: {model: grid, count: 2, move_every: 2}}\n",
+    )
+    sc = load_scenario(write_scenario(tmp_path, text))
+    seen: list[str] = []
+    result = train_rllib(sc, tmp_path / "run", timesteps=2048, progress=False, log=seen.append)
+    assert result.timesteps == 2048
+    assert any("stage clear: step budget 1024 spent at 1024 steps" in m for m in seen)
+    assert any("stage moving from 1024 steps" in m for m in seen)
+    stages = [(int(r["timesteps"]), r["stage"]) for r in _rows(tmp_path / "run")]
+    assert stages == [(512, "clear"), (1024, "clear"), (1536, "moving"), (2048, "moving")]
+    state = json.loads((tmp_path / "run" / "state.json").read_text())
+    assert (state["stage"], state["stage_name"], state["stage_started_at"]) == (1, "moving", 1024)

@@ -278,7 +278,10 @@ class RllibLoop:
         from farmcover.train.rllib.env import register
 
         register()
-        self.algo = self._config(seed).build_algo()
+        with warnings.catch_warnings():
+            # RLlib registers its env wrapper with gymnasium again for every algorithm it builds
+            warnings.filterwarnings("ignore", message=".*Overriding environment")
+            self.algo = self._config(seed).build_algo()
         self._lifetime0 = 0.0
         self._steps0 = self.steps
         if carry is not None:
