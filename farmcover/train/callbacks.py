@@ -185,19 +185,9 @@ class RunCallback(BaseCallback):
     def _evaluate_row(self, steps: int) -> dict[str, Any]:
         ev = self.evaluate(steps)
         self._keep_if_best(ev, steps)
-        thr = self.stage.completion_threshold
-        if not self.stage.last and thr is not None and ev.completion_rate >= thr:
-            self.log(
-                f"stage {self.stage.name}: completion {ev.completion_rate:.2f} ≥ {thr:.2f} "
-                f"at {steps} steps; advancing"
-            )
+        if stage_done(self.stage, ev, steps, self.log):
             self.advance = True
-        return {
-            "eval_completion_rate": ev.completion_rate,
-            "eval_steps_mean": ev.steps_mean,
-            "eval_coverage_mean": ev.coverage_mean,
-            "eval_ratio_to_lower_bound": ev.ratio_to_lower_bound_mean,
-        }
+        return evaluation_columns(ev)
 
     def _keep_if_best(self, ev: QuickEval, steps: int) -> None:
         """Save ``best_model.zip`` when the evaluation beats the best so far (PPO can collapse late)."""
@@ -242,6 +232,25 @@ class RunCallback(BaseCallback):
         if self.phase is not None:
             self.phase.update(int(self.training_env.num_envs))
         return not (self.stop_requested or self.advance)
+
+
+def stage_done(stage: Stage, ev: QuickEval, steps: int, log: Callable[[str], None]) -> bool:
+    """True (and said) when ``ev`` meets the completion threshold of a stage that is not the last."""
+    thr = stage.completion_threshold
+    if stage.last or thr is None or ev.completion_rate < thr:
+        return False
+    log(f"stage {stage.name}: completion {ev.completion_rate:.2f} ≥ {thr:.2f} at {steps} steps; advancing")
+    return True
+
+
+def evaluation_columns(ev: QuickEval) -> dict[str, Any]:
+    """The ``metrics.csv`` columns of an evaluation."""
+    return {
+        "eval_completion_rate": ev.completion_rate,
+        "eval_steps_mean": ev.steps_mean,
+        "eval_coverage_mean": ev.coverage_mean,
+        "eval_ratio_to_lower_bound": ev.ratio_to_lower_bound_mean,
+    }
 
 
 def keep_if_best(

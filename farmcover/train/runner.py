@@ -295,16 +295,7 @@ class StageLoop:
 
     def record_state(self, steps: int) -> None:
         """Write ``state.json`` for the checkpoint at ``steps``."""
-        self.folder.write_state(
-            {
-                "timesteps": steps,
-                "imitation_done": self.imitation_done,
-                "stage": self.stage_idx,
-                "stage_name": self.stage.name,
-                "stage_started_at": self.stage_start,
-                "wall_s": round(self.cb.wall_s(), 3),
-            }
-        )
+        self.folder.write_state(run_state(self, steps, self.cb.wall_s()))
 
     def _ppo(self, total: int) -> None:
         remaining = _rounded_up(total - int(self.model.num_timesteps), self.rollout)
@@ -382,25 +373,13 @@ class StageLoop:
     def _imitate(self) -> dict[str, Any]:
         """The imitation warm-start, checkpointed; its seconds count in the run's wall time. A stop request
         checkpoints and ends the run."""
-        from farmcover.train.imitation import ImitationInterrupted, pretrain
+        from farmcover.train.imitation import ImitationInterrupted
 
         cb = self.cb
         try:
-            report = pretrain(
-                self.scenario,
-                self.model,
-                self.seed,
-                say=self.say,
-                should_stop=lambda: cb.stop_requested,
-                progress=self.prog,
-                grid=self.stages[0].grid,
-            )
+            report = warm_start(self, self.model, lambda: cb.stop_requested)
         except ImitationInterrupted:
             raise self._interrupted("during the imitation warm-start", "repeat the warm-start with") from None
-        self.say(
-            f"imitation warm-start from {report.teacher}: {report.samples:,} samples in "
-            f"{report.seconds:.0f} s, accuracy {report.final_accuracy:.1%}"
-        )
         imitation = report.as_dict()
         self.imitation_done = True
         steps = int(self.model.num_timesteps)
@@ -417,12 +396,57 @@ class StageLoop:
             self.model, self.folder.checkpoints, steps, self.scenario.training.keep_checkpoints
         )
         self.record_state(steps)
-        signum = getattr(self.cb, "signum", signal.SIGINT)
-        return TrainingInterrupted(
-            f"interrupted by {signal.Signals(signum).name} {where}; checkpoint {path} ({then} --resume)",
-            path,
-            signum,
-        )
+        return interrupted(path, getattr(self.cb, "signum", signal.SIGINT), where, then)
+
+
+def run_state(loop: Any, steps: int, wall_s: float) -> dict[str, Any]:
+    """``state.json`` of a loop (SB3's or RLlib's) for the checkpoint at ``steps``."""
+    return {
+        "timesteps": steps,
+        "imitation_done": loop.imitation_done,
+        "stage": loop.stage_idx,
+        "stage_name": loop.stage.name,
+        "stage_started_at": loop.stage_start,
+        "wall_s": round(wall_s, 3),
+    }
+
+
+def warm_start(loop: Any, model: Any, should_stop: Any) -> Any:
+    """The imitation warm-start of a loop into ``model`` (SB3's PPO, or the RLlib route's SB3 mirror), its
+    status line said; :class:`~farmcover.train.imitation.ImitationInterrupted` on a stop request."""
+    from farmcover.train.imitation import pretrain
+
+    report = pretrain(
+        loop.scenario,
+        model,
+        loop.seed,
+        say=loop.say,
+        should_stop=should_stop,
+        progress=loop.prog,
+        grid=loop.stages[0].grid,
+    )
+    loop.say(
+        f"imitation warm-start from {report.teacher}: {report.samples:,} samples in "
+        f"{report.seconds:.0f} s, accuracy {report.final_accuracy:.1%}"
+    )
+    return report
+
+
+def interrupted(path: Path, signum: int, where: str, then: str) -> TrainingInterrupted:
+    """The exception that ends a run stopped by ``signum`` after its checkpoint ``path`` was written."""
+    return TrainingInterrupted(
+        f"interrupted by {signal.Signals(signum).name} {where}; checkpoint {path} ({then} --resume)",
+        path,
+        int(signum),
+    )
+
+
+def outcome_text(ev: QuickEval) -> str:
+    """``completion …, coverage …, steps/lower bound …`` of a run's final evaluation."""
+    ratio = ev.ratio_to_lower_bound_mean
+    ratio_text = f"{ratio:.3f}" if math.isfinite(ratio) else "– (no episode completed)"
+    cover = f"completion {ev.completion_rate:.2f}, coverage {ev.coverage_mean:.3f}"
+    return f"{cover}, steps/lower bound {ratio_text}"
 
 
 def _finish(loop: StageLoop, resumed_from: int | None) -> TrainResult:
@@ -437,11 +461,8 @@ def _finish(loop: StageLoop, resumed_from: int | None) -> TrainResult:
     loop.folder.write_json("eval.json", evaluation)
     _finish_artifacts(run_dir, frames, say)
     rate = (steps - loop.steps_start) / max(loop.learn_s, 1e-9)
-    ratio = ev.ratio_to_lower_bound_mean
-    ratio_text = f"{ratio:.3f}" if math.isfinite(ratio) else "– (no episode completed)"
     say(
-        f"trained {steps} steps in {wall:.1f} s ({rate:,.0f} agent-steps/s); completion "
-        f"{ev.completion_rate:.2f}, coverage {ev.coverage_mean:.3f}, steps/lower bound {ratio_text} "
+        f"trained {steps} steps in {wall:.1f} s ({rate:,.0f} agent-steps/s); {outcome_text(ev)} "
         f"→ {model_path}"
     )
     timings = dict(loop.prog.timings)

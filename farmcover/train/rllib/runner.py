@@ -33,7 +33,7 @@ import torch
 
 from farmcover.config import Scenario
 from farmcover.errors import ScenarioError
-from farmcover.train.callbacks import MetricsLog, keep_if_best
+from farmcover.train.callbacks import MetricsLog, evaluation_columns, keep_if_best, stage_done
 from farmcover.train.curriculum import Stage, stages_of
 from farmcover.train.evaluation import TRAIN_EVAL_SEED, QuickEval, quick_evaluate
 from farmcover.train.progress import Progress
@@ -46,7 +46,11 @@ from farmcover.train.runner import (
     _install_signal_handlers,
     _restore_signal_handlers,
     check_training,
+    interrupted,
+    outcome_text,
+    run_state,
     scaled_eval_every,
+    warm_start,
 )
 
 __all__ = ["check_rllib", "train_rllib"]
@@ -212,7 +216,8 @@ class RllibLoop:
         self.signum: int | None = None
         self.steps = 0
         self.learn_s = 0.0
-        self.eval_s = 0.0
+        #: an evaluation met the stage's completion threshold: the stage ends after this iteration
+        self._advance = False
         self.last_eval: QuickEval | None = None
         self.last_eval_steps: int | None = None
         self.best_score = folder.best_score(self.stages[self.stage_idx].name)
@@ -282,8 +287,7 @@ class RllibLoop:
             # RLlib registers its env wrapper with gymnasium again for every algorithm it builds
             warnings.filterwarnings("ignore", message=".*Overriding environment")
             self.algo = self._config(seed).build_algo()
-        self._lifetime0 = 0.0
-        self._steps0 = self.steps
+        self._steps0 = self.steps  # the algorithm's step counters start at 0
         if carry is not None:
             self._set_learner_state(carry)
 
@@ -306,10 +310,9 @@ class RllibLoop:
 
     def _sync_mirror(self) -> Any:
         """The SB3 mirror with the learner's current weights."""
-        weights = self._weights()
-        state = {k.removeprefix("policy."): torch.as_tensor(np.asarray(v)) for k, v in weights.items()}
-        self.mirror.policy.load_state_dict(state, strict=True)
-        return self.mirror
+        from farmcover.train.rllib.state import load_module_weights
+
+        return load_module_weights(self.mirror, self._weights())
 
     def stop(self) -> None:
         if self.algo is not None:
@@ -358,16 +361,7 @@ class RllibLoop:
         return save_model_atomic(self._sync_mirror(), path)
 
     def record_state(self, steps: int) -> None:
-        self.folder.write_state(
-            {
-                "timesteps": steps,
-                "imitation_done": self.imitation_done,
-                "stage": self.stage_idx,
-                "stage_name": self.stage.name,
-                "stage_started_at": self.stage_start,
-                "wall_s": round(self.wall_s(), 3),
-            }
-        )
+        self.folder.write_state(run_state(self, steps, self.wall_s()))
 
     # ------------------------------------------------------------------ the run
     def run(self, total: int, t_start: float) -> None:
@@ -409,7 +403,7 @@ class RllibLoop:
             runners = result.get(ENV_RUNNER_RESULTS, {})
             lifetime = float(runners.get("num_env_steps_sampled_lifetime", 0.0))
             before = self.steps
-            self.steps = self._steps0 + round(lifetime - self._lifetime0) * self.k
+            self.steps = self._steps0 + round(lifetime) * self.k
             phase.update(self.steps - before)
             row = self._row(runners, (self.steps - before) / max(dt, 1e-9))
             if self.steps >= self._next_eval:
@@ -428,8 +422,6 @@ class RllibLoop:
                 self._next_stage()
         phase.set_total(phase.n)
         phase.close()
-
-    _advance = False
 
     def _row(self, runners: dict[str, Any], rate: float) -> dict[str, Any]:
         ret = runners.get("episode_return_mean")
@@ -457,26 +449,15 @@ class RllibLoop:
         )
         if score is not None:
             self.best_score = score
-        thr = self.stage.completion_threshold
-        if not self.stage.last and thr is not None and ev.completion_rate >= thr:
-            self.say(
-                f"stage {self.stage.name}: completion {ev.completion_rate:.2f} ≥ {thr:.2f} at {steps} steps; "
-                "advancing"
-            )
+        if stage_done(self.stage, ev, steps, self.say):
             self._advance = True
-        return {
-            "eval_completion_rate": ev.completion_rate,
-            "eval_steps_mean": ev.steps_mean,
-            "eval_coverage_mean": ev.coverage_mean,
-            "eval_ratio_to_lower_bound": ev.ratio_to_lower_bound_mean,
-        }
+        return evaluation_columns(ev)
 
     def evaluate(
         self, steps: int, frames: list[np.ndarray] | None = None, episodes: int | None = None
     ) -> QuickEval:
         """Play ``training.eval_episodes`` held-out episodes of the stage with the current weights."""
         n = self.scenario.training.eval_episodes if episodes is None else episodes
-        t0 = time.perf_counter()
         with self.prog.phase(f"evaluation at {steps:,} steps", n, "episodes") as phase:
             ev = quick_evaluate(
                 self.scenario,
@@ -490,7 +471,6 @@ class RllibLoop:
             )
         if episodes is None:
             self.last_eval, self.last_eval_steps = ev, steps
-        self.eval_s += time.perf_counter() - t0
         return ev
 
     def _next_stage(self) -> None:
@@ -510,31 +490,16 @@ class RllibLoop:
 
     def _imitate(self) -> None:
         """The imitation warm-start on the SB3 network of the same shape, copied into the learner."""
-        from farmcover.train.imitation import ImitationInterrupted, pretrain
+        from farmcover.train.imitation import ImitationInterrupted
         from farmcover.train.rllib.env import POLICY_ID
+        from farmcover.train.rllib.state import mirror_weights
 
         try:
-            report = pretrain(
-                self.scenario,
-                self.mirror,
-                self.seed,
-                say=self.say,
-                should_stop=lambda: self.stop_requested,
-                progress=self.prog,
-                grid=self.stages[0].grid,
-            )
+            report = warm_start(self, self.mirror, lambda: self.stop_requested)
         except ImitationInterrupted:
             raise self._interrupted("during the imitation warm-start", "repeat the warm-start with") from None
-        self.say(
-            f"imitation warm-start from {report.teacher}: {report.samples:,} samples in "
-            f"{report.seconds:.0f} s, accuracy {report.final_accuracy:.1%}"
-        )
-        sb3 = self.mirror.policy.state_dict()
-        weights = {f"policy.{k}": v.detach().numpy().copy() for k, v in sb3.items()}
-        self.algo.learner_group.set_state({"learner": {"rl_module": {POLICY_ID: weights}}})
-        self.algo.env_runner_group.sync_weights(
-            from_worker_or_learner_group=self.algo.learner_group, inference_only=True
-        )
+        weights = mirror_weights(self.mirror)
+        self._set_learner_state({"learner": {"rl_module": {POLICY_ID: weights}}})
         self.imitation = report.as_dict()
         self.imitation_done = True
         self.checkpoint(self.steps)
@@ -547,18 +512,11 @@ class RllibLoop:
         import signal
 
         path = self.checkpoint(self.steps)
-        signum = self.signum if self.signum is not None else signal.SIGINT
-        return TrainingInterrupted(
-            f"interrupted by {signal.Signals(signum).name} {where}; checkpoint {path} ({then} --resume)",
-            path,
-            int(signum),
-        )
+        return interrupted(path, self.signum if self.signum is not None else signal.SIGINT, where, then)
 
     # ------------------------------------------------------------------ the end
     def finish(self, resumed_from: int | None) -> TrainResult:
         """Export model.zip, evaluate it, write eval.json, the learning curve and the GIF."""
-        import math
-
         run_dir = self.folder.path
         steps = self.steps
         model_path = self._export(run_dir / "model.zip")
@@ -571,14 +529,10 @@ class RllibLoop:
         evaluation = {**ev.as_dict(), "stage": self.stage.name, "seed": TRAIN_EVAL_SEED}
         self.folder.write_json("eval.json", evaluation)
         _finish_artifacts(run_dir, frames, self.say)
-        start = resumed_from or 0
-        rate = (steps - start) / max(self.learn_s, 1e-9)
-        ratio = ev.ratio_to_lower_bound_mean
-        ratio_text = f"{ratio:.3f}" if math.isfinite(ratio) else "– (no episode completed)"
+        rate = (steps - (resumed_from or 0)) / max(self.learn_s, 1e-9)
         self.say(
             f"trained {steps} steps with RLlib in {self.wall_s():.1f} s ({rate:,.0f} agent-steps/s); "
-            f"completion {ev.completion_rate:.2f}, coverage {ev.coverage_mean:.3f}, "
-            f"steps/lower bound {ratio_text} → {model_path}"
+            f"{outcome_text(ev)} → {model_path}"
         )
         return TrainResult(
             run_dir,

@@ -22,13 +22,14 @@ import numpy as np
 import torch
 
 from farmcover.atomic import atomic_open
-from farmcover.train.checkpoints import list_checkpoints, save_model_atomic
+from farmcover.train.checkpoints import list_checkpoints
 
 __all__ = [
-    "export_policy",
     "learner_payload",
     "list_learner_states",
     "load_learner_state",
+    "load_module_weights",
+    "mirror_weights",
     "module_weights",
     "prune",
     "save_learner_state",
@@ -105,9 +106,16 @@ def prune(folder: Path, keep: int) -> None:
             old.unlink()
 
 
-def export_policy(weights: dict[str, Any], mirror: Any, path: Path) -> Path:
-    """Copy the module's ``weights`` (its ``policy.*`` tensors) into the SB3 model ``mirror`` and save it
-    atomically at ``path`` (farmcover's policy format)."""
+def load_module_weights(mirror: Any, weights: dict[str, Any]) -> Any:
+    """Copy the module's ``weights`` (its ``policy.*`` arrays) into the SB3 model ``mirror``; the mirror.
+
+    Saved with :func:`farmcover.train.checkpoints.save_model_atomic`, the mirror is the policy in
+    farmcover's format."""
     state = {k.removeprefix("policy."): torch.as_tensor(np.asarray(v)) for k, v in weights.items()}
     mirror.policy.load_state_dict(state, strict=True)
-    return save_model_atomic(mirror, path)
+    return mirror
+
+
+def mirror_weights(mirror: Any) -> dict[str, Any]:
+    """The SB3 model's tensors as the module's ``policy.*`` arrays (the other way round)."""
+    return {f"policy.{k}": v.detach().numpy().copy() for k, v in mirror.policy.state_dict().items()}
