@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from farmcover.benchmark.rllib import PROJECTED, project
+from tests.distributed.conftest import require_ray
 
 
 def test_projection_is_synchronous_ppo_arithmetic() -> None:
@@ -25,8 +26,7 @@ def test_projection_is_synchronous_ppo_arithmetic() -> None:
 @pytest.mark.slow
 @pytest.mark.xdist_group("ray")
 def test_one_round_of_every_contender(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    if os.environ.get("FARMCOVER_REQUIRE_RAY") != "1":
-        pytest.importorskip("ray", reason="the farmcover[ray] extra is not installed")
+    require_ray()
     from farmcover.cli.app import main
     from tests.train.test_rllib import SMALL_YAML
 

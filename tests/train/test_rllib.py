@@ -18,16 +18,10 @@ import pytest
 from farmcover.config import load_scenario
 from farmcover.errors import ScenarioError
 from farmcover.train.rllib.settings import rllib_settings
+from tests.distributed.conftest import require_ray
 from tests.train.conftest import write_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _require_ray() -> None:
-    if os.environ.get("FARMCOVER_REQUIRE_RAY") == "1":
-        import ray  # noqa: F401  # fails the test where the Ray extra must be installed
-    else:
-        pytest.importorskip("ray", reason="the farmcover[ray] extra is not installed")
 
 
 #: 5×5 field, two drones, no shadows, study observations: an RLlib iteration takes about a second
@@ -151,7 +145,7 @@ def _rows(run: Path) -> list[dict[str, str]]:
 @pytest.mark.slow
 @pytest.mark.xdist_group("ray")
 def test_an_env_runner_killed_mid_run_is_replaced_and_training_ends(tmp_path: Path) -> None:
-    _require_ray()
+    require_ray()
     from farmcover.train.load import load_policy
 
     path = write_scenario(tmp_path, SMALL_YAML)
@@ -181,7 +175,7 @@ def test_an_env_runner_killed_mid_run_is_replaced_and_training_ends(tmp_path: Pa
 @pytest.mark.slow
 @pytest.mark.xdist_group("ray")
 def test_kill_9_of_the_driver_then_resume_keeps_the_step_count(tmp_path: Path) -> None:
-    _require_ray()
+    require_ray()
     from farmcover.train.rllib.state import list_learner_states
 
     path = write_scenario(tmp_path, SMALL_YAML)
@@ -207,7 +201,7 @@ def test_kill_9_of_the_driver_then_resume_keeps_the_step_count(tmp_path: Path) -
 
 @pytest.mark.xdist_group("ray")
 def test_an_unreachable_address_is_one_error_line_within_30_s(tmp_path: Path) -> None:
-    _require_ray()
+    require_ray()
     path = write_scenario(tmp_path, SMALL_YAML)
     t0 = time.monotonic()
     proc = _run([str(path), "--out", str(tmp_path / "run"), "--address", "127.0.0.1:1"])
@@ -224,7 +218,7 @@ def test_an_unreachable_address_is_one_error_line_within_30_s(tmp_path: Path) ->
 def test_same_seed_same_weights_when_the_driver_samples(tmp_path: Path) -> None:
     """Reproducible with ``--env-runners 0``; remote runners' samples arrive in the order they finish
     (docs/distributed.md)."""
-    _require_ray()
+    require_ray()
     import torch
     from stable_baselines3.common.save_util import load_from_zip_file
 
@@ -284,7 +278,7 @@ def test_two_drones_on_ray_exports_a_policy_that_beats_random_moves(
 ) -> None:
     """A few RLlib iterations on scenarios/two_drones.yaml (after a short imitation warm-start), the export
     evaluated by ``farmcover evaluate --policy``, against uniformly random moves on the same seeds."""
-    _require_ray()
+    require_ray()
     from farmcover.cli.app import main
     from farmcover.evaluate import rollout, summarize
     from farmcover.train.rllib.runner import train_rllib
@@ -357,7 +351,7 @@ def test_the_model_card_names_the_trainer() -> None:
 @pytest.mark.slow
 @pytest.mark.xdist_group("ray")
 def test_a_curriculum_moves_to_its_next_stage_with_the_learner_carried_over(tmp_path: Path) -> None:
-    _require_ray()
+    require_ray()
     from farmcover.train.rllib.runner import train_rllib
 
     text = SMALL_YAML.replace("observation: {preset: study}", "observation: {preset: egocentric}").replace(
