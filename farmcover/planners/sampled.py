@@ -11,7 +11,7 @@ finishes the episode on the same future; the candidate of lowest mean cost is ta
 plus ``cover_weight`` times the mean cover step (the sum of the cells' cover steps over the free cells),
 which prefers, between equal makespans in expectation, the move that covers sooner.
 
-Three refinements over a fixed set of futures:
+Beyond a plain rollout over a fixed set of futures:
 
 - **Racing** (after the racing algorithms of O. Maron and A. W. Moore, "Hoeffding races", NIPS 1993):
   futures are drawn in rounds of ``n_samples``; after each round a candidate whose mean cost exceeds the
@@ -237,8 +237,8 @@ class SampledRolloutPlanner(FrontierRolloutPlanner):
                 firsts = _possible(_all_joint(k), pos, free)
                 seqs = firsts[:, None, :]
                 if self.pair_moves and (t + 1) % me != 0:  # the obstacles cannot move before the next move
-                    pairs = _pairs(firsts, pos, free, cells)
-                    if len(pairs) <= self.max_joint:
+                    pairs = _pairs(firsts, pos, free, cells, self.max_joint)
+                    if pairs is not None:
                         seqs = pairs
                 out[b] = seqs[race.best(seqs), 0]
                 continue
@@ -339,9 +339,11 @@ def _possible(cands: NDArray[np.int64], pos: NDArray[np.int64], free: NDArray[np
 
 
 def _pairs(
-    firsts: NDArray[np.int64], pos: NDArray[np.int64], free: NDArray[np.bool_], cells: NDArray[np.int64]
-) -> NDArray[np.int64]:
-    """``int64[m, 2, k]``: each joint first move followed by each joint move possible after it.
+    firsts: NDArray[np.int64], pos: NDArray[np.int64], free: NDArray[np.bool_], cells: NDArray[np.int64],
+    limit: int,
+) -> NDArray[np.int64] | None:  # fmt: skip
+    """``int64[m, 2, k]``: each joint first move followed by each joint move possible after it; None (and
+    no more built) as soon as there are more than ``limit`` of them.
 
     Called before a step at which the obstacles cannot move, so where the first move takes the drones is
     known: a move into a cell shadowed now is refused (as is one into a cell an earlier drone holds).
@@ -350,6 +352,7 @@ def _pairs(
     shadow = np.zeros((H, W), dtype=np.bool_)
     shadow[cells[:, 0], cells[:, 1]] = True
     out = []
+    m = 0
     for first in firsts:
         after = pos.copy()
         for i, a in enumerate(first):
@@ -357,5 +360,8 @@ def _pairs(
             if a != STAY and not shadow[r, c] and not ((after[:, 0] == r) & (after[:, 1] == c)).any():
                 after[i] = (r, c)
         seconds = _possible(_all_joint(len(first)), after, free)
+        m += len(seconds)
+        if m > limit:
+            return None
         out.append(np.stack([np.repeat(first[None, :], len(seconds), axis=0), seconds], axis=1))
     return np.concatenate(out, axis=0)

@@ -51,7 +51,8 @@ def test_a_pair_starts_its_second_move_where_the_first_really_leaves_the_drone()
     pos = np.array([[1, 1]], dtype=np.int64)
     cells = np.array([[0, 1]], dtype=np.int64)  # an obstacle just above the drone
     firsts = np.array([[UP], [DOWN], [STAY]], dtype=np.int64)
-    pairs = _pairs(firsts, pos, free, cells)
+    pairs = _pairs(firsts, pos, free, cells, 25)
+    assert pairs is not None
     ups = pairs[pairs[:, 0, 0] == UP][:, 1, 0]
     downs = pairs[pairs[:, 0, 0] == DOWN][:, 1, 0]
     # UP is refused (the cell is shadowed now and the obstacles cannot move first): all five second moves
@@ -59,6 +60,7 @@ def test_a_pair_starts_its_second_move_where_the_first_really_leaves_the_drone()
     assert sorted(ups.tolist()) == [UP, DOWN, LEFT, RIGHT, STAY]
     assert sorted(downs.tolist()) == [UP, LEFT, RIGHT, STAY]
     assert pairs.shape[1:] == (2, 1)
+    assert _pairs(firsts, pos, free, cells, len(pairs) - 1) is None  # over the limit: none built
 
 
 def _race(planner: SampledRolloutPlanner, sim: Sim) -> _Race:
