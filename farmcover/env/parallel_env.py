@@ -85,8 +85,8 @@ env keeps and rewrites at the next step or reset (as gymnasium's vector envs wit
 observation to keep it; a step then allocates nothing that grows with the drones.
 
 `infos`: True (default) fills `infos[agent]` with the reward terms, `new_cells`, `collided` and
-`TimeLimit.truncated` each step. False gives the same empty dicts every step (nothing built or
-allocated for them).
+`TimeLimit.truncated` each step (a :class:`StepInfo`: a dict whose reward terms are made when it is
+first read). False gives the same empty dicts every step (nothing built or allocated for them).
 
 Any key of the `observation` section (`preset`, `window`, `overview`, `guidance`, `dtype`, `layout`,
 `forecast`, `horizon`) overrides that key.
@@ -121,7 +121,7 @@ from farmcover.errors import ScenarioError
 from farmcover.sim.actions import N_ACTIONS, STAY
 from farmcover.sim.core import TERM_NAMES, StepResult
 
-__all__ = ["FarmcoverParallelEnv", "env", "has_display", "parallel_env", "raw_env"]
+__all__ = ["FarmcoverParallelEnv", "StepInfo", "env", "has_display", "parallel_env", "raw_env"]
 
 #: how many past positions per drone the rendered trails show
 TRAIL_STEPS = 64
@@ -230,20 +230,12 @@ class FarmcoverParallelEnv(ParallelEnv):
         return observations, rewards, terms_out, truncs, infos
 
     def _step_infos(self, res: StepResult, truncated: bool) -> dict[str, dict[str, Any]]:
-        """Each agent's reward terms, new cells, refused move and truncation flag of this step."""
-        names = TERM_NAMES
-        terms = res.term_stack[:, 0].T.tolist()
-        return {
-            a: {
-                "reward_terms": dict(zip(names, t, strict=True)),
-                "new_cells": n,
-                "collided": c,
-                "TimeLimit.truncated": truncated,
-            }
-            for a, t, n, c in zip(
-                self.possible_agents, terms, res.new_cells[0].tolist(), res.collided[0].tolist(), strict=True
-            )
-        }
+        """Each agent's reward terms, new cells, refused move and truncation flag of this step.
+
+        Each agent's dict is a :class:`StepInfo`, filled from this step's result arrays (fresh arrays
+        every step) the first time anything reads it.
+        """
+        return StepInfo.of_step(res, truncated, self.possible_agents)
 
     def state(self) -> np.ndarray:
         """``float32[(3 + k)·H·W]``: free, covered and shadow masks, then one position mask per drone."""
@@ -304,6 +296,80 @@ class FarmcoverParallelEnv(ParallelEnv):
         state["_figure"] = None
         state.pop("_image", None)
         return state
+
+
+class StepInfo(dict[str, Any]):
+    """One agent's infos of one step, a dict whose ``reward_terms`` entry is made when first read.
+
+    Building the reward-term dict of every agent at every step took about a quarter of a
+    ``farmcover_v0`` step on the 32×32 benchmark scenario, and most callers never read it. The dict holds
+    ``new_cells``, ``collided`` and ``TimeLimit.truncated`` from the start; every dict method and the
+    mapping protocol add ``reward_terms`` first, in its place at the front, so the dict reads, compares,
+    copies and serialises as the plain dict ``{"reward_terms": {...}, "new_cells": n, "collided": c,
+    "TimeLimit.truncated": t}``. Copies and pickles are plain dicts. Only code that reads the dict's
+    storage directly (``dict.get(info, key)`` called unbound, or C code doing the same) can see it before
+    ``reward_terms`` is added.
+    """
+
+    __slots__ = ("_i", "_res")
+    _res: StepResult | None
+    _i: int
+
+    @classmethod
+    def of_step(cls, res: StepResult, truncated: bool, agents: list[str]) -> dict[str, dict[str, Any]]:
+        """The infos of every agent of a ``B = 1`` step (agent ``i`` is drone ``i``)."""
+        out: dict[str, dict[str, Any]] = {}
+        rows = zip(agents, res.new_cells[0].tolist(), res.collided[0].tolist(), strict=True)
+        for i, (agent, n, c) in enumerate(rows):
+            info = cls({"new_cells": n, "collided": c, "TimeLimit.truncated": truncated})  # dict's own init
+            info._res = res
+            info._i = i
+            out[agent] = info
+        return out
+
+    def _fill(self) -> None:
+        res = getattr(self, "_res", None)
+        if res is None:
+            return
+        self._res = None
+        rest = dict(dict.items(self))
+        dict.clear(self)
+        terms = res.term_stack[:, 0, self._i].tolist()
+        dict.__setitem__(self, "reward_terms", dict(zip(TERM_NAMES, terms, strict=True)))
+        dict.update(self, rest)
+
+    def __reduce_ex__(self, protocol: Any) -> tuple[Any, ...]:
+        self._fill()
+        return (dict, (dict(dict.items(self)),))
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return self.__reduce_ex__(2)
+
+
+def _filled(name: str) -> Any:
+    method = getattr(dict, name)
+
+    def call(self: StepInfo, *args: Any, **kwargs: Any) -> Any:
+        if getattr(self, "_res", None) is not None:
+            self._fill()
+        for other in args:  # the other side of ==, |, update(): dict's C code reads its storage directly
+            if type(other) is StepInfo and getattr(other, "_res", None) is not None:
+                other._fill()
+        return method(self, *args, **kwargs)
+
+    call.__name__ = name
+    call.__qualname__ = f"StepInfo.{name}"
+    call.__doc__ = method.__doc__
+    return call
+
+
+for _name in (
+    "__getitem__", "__setitem__", "__delitem__", "__contains__", "__iter__", "__len__", "__reversed__",
+    "__repr__", "__eq__", "__ne__", "__or__", "__ror__", "__ior__", "__sizeof__", "get", "keys", "values",
+    "items", "pop", "popitem", "setdefault", "update", "clear", "copy",
+):  # fmt: skip
+    setattr(StepInfo, _name, _filled(_name))
+StepInfo.__hash__ = None
 
 
 #: the PettingZoo name of the class (``raw_env`` in every PettingZoo env module)

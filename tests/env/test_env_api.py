@@ -82,3 +82,64 @@ def test_pettingzoo_registry_makes_the_env() -> None:
         pytest.skip("this PettingZoo has no registry")
     par = pettingzoo.make("parallel", "farmcover/farmcover-v0", scenario=scenario(k=2))
     assert par.possible_agents == ["drone_0", "drone_1"]
+
+
+def test_step_infos_read_as_plain_dicts_and_are_built_only_when_read() -> None:
+    import copy
+    import json
+    import pickle
+
+    import numpy as np
+
+    from farmcover.env.parallel_env import StepInfo
+    from farmcover.sim.core import TERM_NAMES
+
+    env = farmcover_v0.parallel_env(scenario(k=3, clouds="grid"))
+
+    def step() -> tuple[dict, dict]:
+        env.reset(seed=2)
+        _, rewards, _, _, infos = env.step({"drone_0": 1, "drone_1": 0, "drone_2": 3})
+        return rewards, infos
+
+    rewards, infos = step()
+    info = infos["drone_1"]
+    assert isinstance(info, StepInfo) and info._res is not None  # nothing built yet
+    assert list(info) == ["reward_terms", "new_cells", "collided", "TimeLimit.truncated"]
+    assert info._res is None
+    terms = info["reward_terms"]
+    assert list(terms) == list(TERM_NAMES) and all(type(v) is float for v in terms.values())
+    assert sum(terms.values()) == pytest.approx(rewards["drone_1"])
+    assert type(info["new_cells"]) is int and type(info["collided"]) is bool
+    assert terms["new_cell"] == info["new_cells"] * env.scenario.rewards.new_cell
+    plain = {"reward_terms": terms, "new_cells": info["new_cells"], "collided": info["collided"],
+             "TimeLimit.truncated": False}  # fmt: skip
+    # every way of reading an unread info gives the plain dict, whichever method reads it first
+    readers = [
+        lambda i: dict(i),
+        lambda i: {**i},
+        lambda i: json.loads(json.dumps(i)),
+        lambda i: pickle.loads(pickle.dumps(i)),
+        lambda i: copy.deepcopy(i),
+        lambda i: copy.copy(i),
+        lambda i: dict(i.items()),
+        lambda i: {key: i.get(key) for key in i.keys()},  # noqa: SIM118
+        lambda i: i,
+    ]
+    for read in readers:
+        fresh = step()[1]["drone_1"]
+        got = read(fresh)
+        assert got == plain and plain == got
+        assert type(got) in (dict, StepInfo) and not (type(got) is StepInfo and read is not readers[-1])
+    assert step()[1]["drone_1"] == step()[1]["drone_1"]
+    assert not (step()[1]["drone_1"] != step()[1]["drone_1"])  # noqa: SIM202
+    fresh = step()[1]["drone_2"]
+    assert len(fresh) == 4 and "reward_terms" in fresh and repr(fresh).startswith("{'reward_terms': {")
+    fresh = step()[1]["drone_0"]
+    fresh["mine"] = 1  # a write first: the entries are there beside it
+    assert list(fresh) == ["reward_terms", "new_cells", "collided", "TimeLimit.truncated", "mine"]
+    # the info of a step keeps its values after later steps
+    _, first = step()
+    kept = first["drone_2"]
+    for _ in range(5):
+        env.step({a: int(np.random.default_rng(0).integers(0, 5)) for a in env.agents})
+    assert kept == step()[1]["drone_2"]
