@@ -293,16 +293,17 @@ class Sim:
         """Advance every environment that is not done by one step with ``actions[B, k]``."""
         if not self._was_reset:
             raise RuntimeError("call Sim.reset() before Sim.step()")
-        acts = np.asarray(actions)
-        if acts.shape != (self.B, self.k):
-            raise ValueError(f"actions must have shape ({self.B}, {self.k}), got {acts.shape}")
+        acts = actions if type(actions) is np.ndarray else np.asarray(actions)
+        B, k = self.B, self.k
+        if acts.shape != (B, k):
+            raise ValueError(f"actions must have shape ({B}, {k}), got {acts.shape}")
         if acts.dtype != np.int64:
             acts = acts.astype(np.int64)
         need = int(self.clouds.rng_step)
-        valid, n, refill = step_prelude(acts, self.done, self._ids, self.rng.pos, self.rng.block - need)
+        rng = self.rng
+        valid, n, refill = step_prelude(acts, self.done, self._ids, rng.pos, rng.block - need)
         if not valid:
             raise ValueError("actions must lie in 0..4 (UP, DOWN, LEFT, RIGHT, STAY)")
-        B, k = self.B, self.k
         ids = self._ids[:n].copy()
         # two fresh blocks per step (not six arrays): the terms and the reward sum, then the flags
         values = np.zeros((len(TERM_NAMES) + 1, B, k), dtype=np.float32)
@@ -313,8 +314,8 @@ class Sim:
         new_cells = np.zeros((B, k), dtype=np.int64)
         if n:
             if need and refill:
-                self.rng.ensure(ids, need)
-            self.clouds.advance(ids, self.t, self.rng)
+                rng.ensure(ids, need)
+            self.clouds.advance(ids, self.t, rng)
             step_drones(
                 ids, acts, self.pos, self.covered, self.visits, self.shadow, self.passable, self.free,
                 self.battery, self.t, self.n_covered, self.n_free, self.max_steps, self.collisions,
@@ -341,20 +342,25 @@ class Sim:
         return self.forecast.shadow_forecast(steps, self.t)
 
     def time_available(
-        self, horizon: int | None = None, out: NDArray[np.int32] | None = None
+        self, horizon: int | None = None, out: NDArray[np.int32] | None = None, near: int | None = None
     ) -> NDArray[np.int32]:
         """``int32[B, H, W]``: steps from now until each cell is next shadowed, under the forecast.
 
         0 where shadowed now, ``horizon`` (default ``clouds.forecast_horizon``) where not shadowed within
         ``horizon − 1`` steps; the expected value (floored) for probabilistic forecasts. ``out``
         (``int32[B, H, W]``, C-contiguous), when given, receives the result and is returned, so a caller
-        that asks at every step can keep one array instead of a new one per call.
+        that asks at every step can keep one array instead of a new one per call. ``near`` (with ``out``)
+        promises that only the cells within ``near`` cells (Chebyshev) of a drone will be read, as an
+        egocentric window does: a map solved afresh at every step (``wind`` under a forecast wind) is then
+        solved only there, and the other cells may hold ``horizon``.
         """
         h = int(self.clouds_cfg.forecast_horizon if horizon is None else horizon)
         if h < 1:
             raise ValueError(f"horizon must be at least 1 (got {h})")
         if out is not None and (out.shape != (self.B, self.H, self.W) or out.dtype != np.int32):
             raise ValueError(f"out must be int32[{self.B}, {self.H}, {self.W}]")
+        if near is not None and out is not None:
+            return self.forecast.time_available(h, self.t, out=out, near=(self.pos, int(near)))
         return self.forecast.time_available(h, self.t, out=out)
 
     # ------------------------------------------------------------------ planning views

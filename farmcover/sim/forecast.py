@@ -40,6 +40,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -137,15 +138,24 @@ class Forecaster:
         return self.clouds.shadow_forecast(steps, t)
 
     def time_available(
-        self, horizon: int, t: NDArray[np.int64], out: NDArray[np.int32] | None = None
+        self,
+        horizon: int,
+        t: NDArray[np.int64],
+        out: NDArray[np.int32] | None = None,
+        near: tuple[NDArray[np.int64], int] | None = None,
     ) -> NDArray[np.int32]:
         """``int32[B, H, W]``: steps until each cell is next shadowed under this forecast.
 
-        ``out`` (C-contiguous), when given, receives the result and is returned.
+        ``out`` (C-contiguous), when given, receives the result and is returned. ``near = (pos, half)``
+        promises that only the cells within ``half`` of a drone are read (see
+        :meth:`farmcover.sim.wind.WindClouds.time_available`); a model may then leave the others at
+        ``horizon``.
         """
         if out is not None:
             if self.clouds.has_wind and self.mode in ("model", "noisy"):
-                kw = {"vel": self.forecast_wind()} if self._wind else {}
+                kw: dict[str, Any] = {"vel": self.forecast_wind()} if self._wind else {}
+                if near is not None:
+                    kw["near"] = near
                 return self.clouds.time_available(horizon, t, out=out, **kw)  # type: ignore[call-arg]
             np.copyto(out, self.time_available(horizon, t))
             return out

@@ -70,6 +70,7 @@ from farmcover.sim.wind_kernels import (
     wind_reset,
     wind_ta,
     wind_ta_cached,
+    wind_ta_near,
 )
 
 if TYPE_CHECKING:
@@ -195,8 +196,7 @@ class WindClouds(CloudModel):
         self.epoch[ids] += 1
 
     def advance(self, ids: NDArray[np.int64], t: NDArray[np.int64], rng: BatchRng) -> None:
-        wind_advance(ids, self.params, *self._state(), rng.buf, rng.pos, self.shadow)  # type: ignore[call-arg]
-        self.tick[ids] += 1
+        wind_advance(ids, self.params, *self._state(), rng.buf, rng.pos, self.shadow, self.tick)  # type: ignore[call-arg]
 
     # ------------------------------------------------------------------ forecast
     def _state_under(self, vel: NDArray[np.float64] | None) -> tuple[Any, ...]:
@@ -227,6 +227,7 @@ class WindClouds(CloudModel):
         t: NDArray[np.int64],
         vel: NDArray[np.float64] | None = None,
         out: NDArray[np.int32] | None = None,
+        near: tuple[NDArray[np.int64], int] | None = None,
     ) -> NDArray[np.int32]:
         """First shadowed step per cell, solved per cloud (constant velocity: a quadratic in s).
 
@@ -236,7 +237,10 @@ class WindClouds(CloudModel):
         ``stochastic``: ``floor(Σ_s Π_{j≤s} (1 − p_j))`` over the blurred forecast ``p`` (the expected first
         shadowed step, capped at ``horizon``), computed without storing the forecast. With ``vel`` (a
         forecast wind) every environment is solved afresh. ``out`` (``int32[B, H, W]``, C-contiguous), when
-        given, receives the result and is returned (no array is allocated).
+        given, receives the result and is returned (no array is allocated). ``near = (pos, half)``
+        (``pos``: ``int64[B, k, 2]``) says that only the cells within ``half`` cells (Chebyshev) of a drone
+        will be read: where the map is solved afresh for ``wind`` (a forecast wind), only those are solved
+        and the others hold ``horizon``; the cells near the drones get the same values either way.
         """
         h = int(horizon)
         if out is None:
@@ -247,6 +251,8 @@ class WindClouds(CloudModel):
             state = self._state_under(vel)
             if self.stochastic:
                 stochastic_ta(self.params, *state, self.shadow, h, out)  # type: ignore[call-arg]
+            elif near is not None:
+                wind_ta_near(self.params, *state, self.shadow, h, near[0], int(near[1]), out)  # type: ignore[call-arg]
             else:
                 wind_ta(self._solve_all, self.params, *state, self.shadow, h, out)  # type: ignore[call-arg]
             return out

@@ -151,7 +151,8 @@ def wind_reset(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel,
 
 
 @numba.njit(cache=True)
-def wind_advance(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, buf, pos, shadow):
+def wind_advance(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, buf, pos, shadow, tick):
+    """One cloud step of envs ``ids``: drift (``stochastic``), move, drop, spawn, repaint, ``tick += 1``."""
     C = x0.shape[1]
     ux = p[_UX]
     uy = p[_UY]
@@ -185,6 +186,7 @@ def wind_advance(ids, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, ve
             q = p[_QLO] + next_uniform(buf, pos, b) * (p[_QHI] - p[_QLO])
             _spawn(b, s, q, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, buf, pos)
         _paint_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, shadow)
+        tick[b] += 1
 
 
 @numba.njit(cache=True)
@@ -342,14 +344,19 @@ def stochastic_ta(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, s
 
 
 @numba.njit(cache=True)
-def _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, horizon, out):
+def _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, horizon, out, need=None, box=None):
     """First step s in [0, horizon) at which each cell centre of env ``b`` is inside a moving ellipse.
 
     Solves |M(p − c − s v)|² ≤ 1 for the interval of s on the cells of each cloud's swept bounding box,
     then confirms the integer candidate with the very test the step uses, so the result agrees with
-    stepping exactly. ``out[b]`` must hold ``horizon`` (or smaller earlier results) on entry.
+    stepping exactly. ``out[b]`` must hold ``horizon`` (or smaller earlier results) on entry. With
+    ``need`` (``bool[H, W]``) and ``box`` (its true cells' rows and cols ``r0, r1, c0, c1``) only the cells
+    where ``need`` is true are solved; each gets the same value as in the full solve.
     """
     H, W = out.shape[1], out.shape[2]
+    R0, R1, C0, C1 = 0, H - 1, 0, W - 1
+    if box is not None:
+        R0, R1, C0, C1 = box[0], box[1], box[2], box[3]
     vx = vel[b, 0]
     vy = vel[b, 1]
     last = horizon - 1
@@ -366,28 +373,45 @@ def _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, horizon, 
         qy = py + last * vy
         x_lo, x_hi = min(px, qx), max(px, qx)
         r0, r1, c0, c1 = _cell_box(x_lo, x_hi, min(py, qy), max(py, qy), A, Bb, cth, sth, H, W)
-        for r in range(r0, r1 + 1):
-            for c in range(c0, c1 + 1):
+        hc = _hit_consts(b, k, vx, vy, x0, y0, age, ox, oy, A, Bb, cth, sth)
+        x0k, y0k, agek, oxk, oyk = x0[b, k], y0[b, k], age[b, k], ox[b, k], oy[b, k]
+        for r in range(max(r0, R0), min(r1, R1) + 1):
+            for c in range(max(c0, C0), min(c1, C1) + 1):
+                if need is not None and not need[r, c]:
+                    continue
                 best = out[b, r, c]
                 if best > 0:
                     out[b, r, c] = _hit_time(
-                        c + 0.5, r + 0.5, b, k, 0, best, vx, vy, x0, y0, age, ox, oy, A, Bb, cth, sth
+                        c + 0.5, r + 0.5, 0, best, hc, x0k, y0k, agek, oxk, oyk, vx, vy, cth, sth
                     )
 
 
 @numba.njit(cache=True, inline="always")
-def _hit_time(xc, yc, b, k, lo, best, vx, vy, x0, y0, age, ox, oy, A, Bb, cth, sth):
-    """Smallest integer s in [lo, best) with the centre inside cloud k at step s; ``best`` if none."""
+def _hit_consts(b, k, vx, vy, x0, y0, age, ox, oy, A, Bb, cth, sth):
+    """The per-cloud terms of :func:`_hit_time`: ``(px, py, ia, ib, vu, vw, alpha)``, computed once per
+    cloud instead of once per cell (the same expressions, so the same values)."""
     ia = 1.0 / (A * A)
     ib = 1.0 / (Bb * Bb)
-    dx = xc - (x0[b, k] + age[b, k] * vx + ox[b, k])
-    dy = yc - (y0[b, k] + age[b, k] * vy + oy[b, k])
-    U = dx * cth + dy * sth
-    V = dy * cth - dx * sth
-    gamma = U * U * ia + V * V * ib - 1.0
+    px = x0[b, k] + age[b, k] * vx + ox[b, k]
+    py = y0[b, k] + age[b, k] * vy + oy[b, k]
     vu = vx * cth + vy * sth
     vw = vy * cth - vx * sth
     alpha = vu * vu * ia + vw * vw * ib
+    return px, py, ia, ib, vu, vw, alpha
+
+
+@numba.njit(cache=True, inline="always")
+def _hit_time(xc, yc, lo, best, hc, x0k, y0k, agek, oxk, oyk, vx, vy, cth, sth):
+    """Smallest integer s in [lo, best) with the centre inside the cloud at step s; ``best`` if none.
+
+    ``hc`` is the cloud's :func:`_hit_consts`; ``x0k … oyk`` its state, for the confirming test.
+    """
+    px, py, ia, ib, vu, vw, alpha = hc
+    dx = xc - px
+    dy = yc - py
+    U = dx * cth + dy * sth
+    V = dy * cth - dx * sth
+    gamma = U * U * ia + V * V * ib - 1.0
     if alpha < 1e-18:
         if gamma > 1e-9:
             return best
@@ -403,8 +427,8 @@ def _hit_time(xc, yc, b, k, lo, best, vx, vy, x0, y0, age, ox, oy, A, Bb, cth, s
         # ceil of the entry time, with a margin for rounding near tangency
         cand = max(0, math.ceil((beta - root) / alpha - 1e-4))
     for s in range(max(cand, lo), min(cand + 2, best)):
-        qx = x0[b, k] + (age[b, k] + s) * vx + ox[b, k]
-        qy = y0[b, k] + (age[b, k] + s) * vy + oy[b, k]
+        qx = x0k + (agek + s) * vx + oxk
+        qy = y0k + (agek + s) * vy + oyk
         if _inside(xc, yc, qx, qy, ia, ib, cth, sth):
             return s
     return best
@@ -461,12 +485,14 @@ def _ta_step_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, shadow, h
             qy = py + last * vy
             x_lo, x_hi = min(px, qx), max(px, qx)
             r0, r1, c0, c1 = _cell_box(x_lo, x_hi, min(py, qy), max(py, qy), A, Bb, cth, sth, H, W)
+            hc = _hit_consts(b, k, vx, vy, x0, y0, age, ox, oy, A, Bb, cth, sth)
+            x0k, y0k, agek, oxk, oyk = x0[b, k], y0[b, k], age[b, k], ox[b, k], oy[b, k]
             for r in range(r0, r1 + 1):
                 for c in range(c0, c1 + 1):
                     v = ta[b, r, c]
                     if v < 0:
                         hit = _hit_time(
-                            c + 0.5, r + 0.5, b, k, 1, -v - 1, vx, vy, x0, y0, age, ox, oy, A, Bb, cth, sth
+                            c + 0.5, r + 0.5, 1, -v - 1, hc, x0k, y0k, agek, oxk, oyk, vx, vy, cth, sth
                         )
                         ta[b, r, c] = -(hit + 1)
         for r in range(H):
@@ -484,6 +510,30 @@ def wind_ta(mode, p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, s
         elif mode[b] != 0:
             ta[b] = horizon
             _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, horizon, ta)
+
+
+@numba.njit(cache=True)
+def wind_ta_near(p, x0, y0, age, ox, oy, dvx, dvy, a, b_, ct, st, alive, vel, shadow, horizon, pos, half, ta):
+    """Time available of every env solved afresh on the cells within ``half`` cells (Chebyshev) of a
+    drone (``pos``: ``int64[B, k, 2]``), ``horizon`` on the others: the cells an egocentric window reads."""
+    B, H, W = ta.shape[0], ta.shape[1], ta.shape[2]
+    need = np.zeros((H, W), np.bool_)
+    box = np.zeros(4, np.int64)
+    for b in range(B):
+        ta[b] = horizon
+        need[:] = False
+        box[0], box[1], box[2], box[3] = H, -1, W, -1
+        for i in range(pos.shape[1]):
+            r0 = max(0, pos[b, i, 0] - half)
+            r1 = min(H - 1, pos[b, i, 0] + half)
+            c0 = max(0, pos[b, i, 1] - half)
+            c1 = min(W - 1, pos[b, i, 1] + half)
+            need[r0 : r1 + 1, c0 : c1 + 1] = True
+            box[0] = min(box[0], r0)
+            box[1] = max(box[1], r1)
+            box[2] = min(box[2], c0)
+            box[3] = max(box[3], c1)
+        _ta_full_env(b, p, x0, y0, age, ox, oy, a, b_, ct, st, alive, vel, horizon, ta, need, box)
 
 
 @numba.njit(cache=True)

@@ -157,6 +157,26 @@ def test_time_available_kept_up_to_date_equals_solving_afresh() -> None:
             sim.reset(env_ids=[step % 4])
 
 
+def test_time_available_near_the_drones_equals_the_whole_map() -> None:
+    # a noisy forecast solves the map afresh each step; with `near` only the cells a window reads
+    kw = {"wind_speed_mps": 8, "wind_from_deg": 300.0, "shadow_fraction": 0.45, "radius_m": (15, 60)}
+    sim = make(19, 23, batch=3, forecast={"mode": "noisy"}, **kw)
+    sim.reset(seeds=[7, 8, 9])
+    rng = np.random.default_rng(3)
+    near_out = np.empty((3, 19, 23), np.int32)
+    for step in range(60):
+        whole = sim.time_available(10)
+        near = sim.time_available(10, out=near_out, near=2)
+        mask = np.zeros((3, 19, 23), bool)
+        for b in range(3):
+            r, c = sim.pos[b, 0]
+            mask[b, max(0, r - 2) : r + 3, max(0, c - 2) : c + 3] = True
+        assert (near[mask] == whole[mask]).all(), f"step {step}"
+        assert (near[~mask] == 10).all()
+        sim.step(rng.integers(0, 5, size=(3, 1)))
+    assert (whole < 10).any()  # shadows came within the horizon: the comparison saw real values
+
+
 def test_stochastic_forecast_is_calibrated_against_monte_carlo() -> None:
     # 400 copies of the same clouds (same seed), each then given its own drift noise
     n, steps = 400, 10
