@@ -33,38 +33,50 @@ OVERVIEW_CHANNELS = ("free", "covered", "shadow", "other_drones", "self")
 
 
 @numba.njit(cache=True)
-def _plane(src, pr, pc, half, out, scale, bias, positive, ta_inv):  # type: ignore[no-untyped-def,unused-ignore]
-    """``out[y, x] = scale·v + bias`` for the cell at window offset (y, x) from the drone, ``bias`` outside.
+def _plane_lut(src, pr, pc, half, out, lut, bias):  # type: ignore[no-untyped-def,unused-ignore]
+    """``out[y, x] = lut[src[r, c]]`` for the cell at window offset (y, x) from the drone, ``bias`` outside.
 
-    ``v`` is ``src[r, c]``; with ``positive`` 1 where ``src[r, c] > 0``; with ``ta_inv > 0``
-    ``min(src[r, c]·ta_inv, 1)`` (time available over the horizon). Branch-free inner loop over the
-    columns inside the grid.
+    ``src`` holds small whole numbers (a bool mask, or the time available ``0 … horizon``) and ``lut`` the
+    channel's value of each, already in the output's dtype. One test per cell and no row views: LLVM
+    vectorises this form, which ran 2.4× (masks) to 3.6× (time available) faster than a loop per row
+    that clipped the columns first and computed ``scale·v + bias`` per cell.
     """
     H, W = src.shape
     w = 2 * half + 1
-    c0 = pc - half
-    x0 = max(0, -c0)
-    x1 = min(w, W - c0)
+    top = lut.shape[0] - 1
     for y in range(w):
         r = pr - half + y
-        row = out[y]
-        if r < 0 or r >= H:
-            for x in range(w):
-                row[x] = bias
-            continue
-        for x in range(x0):
-            row[x] = bias
-        if positive:
-            for x in range(x0, x1):
-                row[x] = scale * (src[r, c0 + x] > 0) + bias
-        elif ta_inv > 0.0:
-            for x in range(x0, x1):
-                row[x] = scale * min(src[r, c0 + x] * ta_inv, 1.0) + bias
-        else:
-            for x in range(x0, x1):
-                row[x] = scale * src[r, c0 + x] + bias
-        for x in range(max(x0, x1), w):
-            row[x] = bias
+        for x in range(w):
+            c = pc - half + x
+            if 0 <= r < H and 0 <= c < W:
+                out[y, x] = lut[min(np.int64(src[r, c]), top)]
+            else:
+                out[y, x] = bias
+
+
+@numba.njit(cache=True)
+def _plane_lin(src, pr, pc, half, out, scale, bias):  # type: ignore[no-untyped-def,unused-ignore]
+    """``out[y, x] = scale·src[r, c] + bias`` for the cell at window offset (y, x), ``bias`` outside
+    (a float source: the next-step shadow probability, a guidance map)."""
+    H, W = src.shape
+    w = 2 * half + 1
+    for y in range(w):
+        r = pr - half + y
+        for x in range(w):
+            c = pc - half + x
+            if 0 <= r < H and 0 <= c < W:
+                out[y, x] = scale * src[r, c] + bias
+            else:
+                out[y, x] = bias
+
+
+def channel_tables(dtype: type, scale: float, bias: float, horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """The values of a mask channel (``[bias, scale + bias]``) and of the time-available channel
+    (``scale·min(v / horizon, 1) + bias`` for ``v = 0 … horizon``), in ``dtype``."""
+    masks: np.ndarray = np.array([scale * 0.0 + bias, scale * 1.0 + bias]).astype(dtype)
+    v = np.arange(horizon + 1, dtype=np.float64)
+    ta: np.ndarray = (scale * np.minimum(v * (1.0 / horizon), 1.0) + bias).astype(dtype)
+    return masks, ta
 
 
 @numba.njit(cache=True)
@@ -89,6 +101,11 @@ def _egocentric_env(
     scale: float,
     bias: float,
     acc: np.ndarray,  # scratch float32[3, o, o]
+    free_acc: np.ndarray,  # float32[o, o]: free cells per overview pixel (used when the pixels partition)
+    lut_mask: np.ndarray,  # the mask channels' two values, in the output dtype
+    lut_ta: np.ndarray,  # the time-available channel's value of 0 … horizon, in the output dtype
+    inv_area: np.ndarray,  # float64[o, o]: scale / the cells of each overview pixel
+    cols: np.ndarray,  # scratch int32[2, W]
 ) -> None:
     """Write the window and overview channels of env ``b`` into ``win[j]`` / ``ov[j]`` (every drone).
 
@@ -106,18 +123,30 @@ def _egocentric_env(
     sh_b = shadow[b]
     # overview channels shared by every drone of the env: written for drone 0, copied to the others
     ov0 = ov[j, 0]
-    acc[:] = 0.0
     n_rows, n_cols = free.shape
     if n_rows >= o and n_cols >= o:
-        # the pixels partition the grid: one pass over the cells (cell_pix maps a row / col to its pixel)
-        for r in range(n_rows):
-            pi = cell_pix[0, r]
-            for c in range(n_cols):
-                pj = cell_pix[1, c]
-                acc[0, pi, pj] += free[r, c]
-                acc[1, pi, pj] += cov_b[r, c]
-                acc[2, pi, pj] += sh_b[r, c]
+        # the pixels partition the grid: the free counts are the env-independent ``free_acc``; covered
+        # and shadow are summed down each band of rows into column counts, then across each pixel's
+        # columns (whole counts, so the sums are exact in any order and equal the cell-by-cell sums)
+        acc[0] = free_acc
+        for pi in range(o):
+            cols[:] = 0
+            for r in range(row_lo[pi], row_hi[pi]):
+                cov_r = cov_b[r]
+                sh_r = sh_b[r]
+                for c in range(n_cols):
+                    cols[0, c] += cov_r[c]
+                    cols[1, c] += sh_r[c]
+            for pj in range(o):
+                n_cov = 0
+                n_sh = 0
+                for c in range(col_lo[pj], col_hi[pj]):
+                    n_cov += cols[0, c]
+                    n_sh += cols[1, c]
+                acc[1, pi, pj] = n_cov
+                acc[2, pi, pj] = n_sh
     else:
+        acc[:] = 0.0
         for pi in range(o):
             for pj in range(o):
                 for r in range(row_lo[pi], row_hi[pi]):
@@ -125,29 +154,37 @@ def _egocentric_env(
                         acc[0, pi, pj] += free[r, c]
                         acc[1, pi, pj] += cov_b[r, c]
                         acc[2, pi, pj] += sh_b[r, c]
-    for pi in range(o):
-        for pj in range(o):
-            inv = scale / ((row_hi[pi] - row_lo[pi]) * (col_hi[pj] - col_lo[pj]))
-            for ch in range(3):
-                ov0[ov_ch0 + ch, pi, pj] = acc[ch, pi, pj] * inv + bias
+    for ch in range(3):
+        for pi in range(o):
+            for pj in range(o):
+                ov0[ov_ch0 + ch, pi, pj] = acc[ch, pi, pj] * inv_area[pi, pj] + bias
     for i in range(k):
         pr = pos[b, i, 0]
         pc = pos[b, i, 1]
-        _plane(free, pr, pc, half, win[j, i, 0], scale, bias, True, 0.0)
-        _plane(cov_b, pr, pc, half, win[j, i, 1], scale, bias, True, 0.0)
-        _plane(sh_b, pr, pc, half, win[j, i, 2], scale, bias, True, 0.0)
+        _plane_lut(free, pr, pc, half, win[j, i, 0], lut_mask, bias)
+        _plane_lut(cov_b, pr, pc, half, win[j, i, 1], lut_mask, bias)
+        _plane_lut(sh_b, pr, pc, half, win[j, i, 2], lut_mask, bias)
         if ta_inv > 0.0:
-            _plane(ta[b], pr, pc, half, win[j, i, 3], scale, bias, False, ta_inv)
+            _plane_lut(ta[b], pr, pc, half, win[j, i, 3], lut_ta, bias)
         else:
-            _plane(prob[b], pr, pc, half, win[j, i, 3], scale, bias, False, 0.0)
+            _plane_lin(prob[b], pr, pc, half, win[j, i, 3], scale, bias)
         if use_guid:
-            _plane(guid[b, i], pr, pc, half, win[j, i, 5], scale, bias, False, 0.0)
+            _plane_lin(guid[b, i], pr, pc, half, win[j, i, 5], scale, bias)
         others = win[j, i, 4]
-        others[:] = bias
+        for y in range(w):
+            for x in range(w):
+                others[y, x] = bias
         ovi = ov[j, i]
-        if i > 0:
-            ovi[ov_ch0 : ov_ch0 + 3] = ov0[ov_ch0 : ov_ch0 + 3]
-        ovi[ov_ch0 + 3 : ov_ch0 + 5] = bias
+        for ch in range(3):
+            if i == 0:
+                break
+            for pi in range(o):
+                for pj in range(o):
+                    ovi[ov_ch0 + ch, pi, pj] = ov0[ov_ch0 + ch, pi, pj]
+        for ch in range(3, 5):
+            for pi in range(o):
+                for pj in range(o):
+                    ovi[ov_ch0 + ch, pi, pj] = bias
         for d in range(k):
             r = pos[b, d, 0]
             c = pos[b, d, 1]
@@ -184,9 +221,14 @@ def _egocentric_serial(
     ov_ch0,
     scale,
     bias,
+    free_acc,
+    lut_mask,
+    lut_ta,
+    inv_area,
 ):  # type: ignore[no-untyped-def,unused-ignore]
     o = ranges.shape[1]
     acc = np.zeros((3, o, o), np.float32)
+    cols = np.zeros((2, free.shape[1]), np.int32)
     for j in range(ids.shape[0]):
         _egocentric_env(
             j,
@@ -209,6 +251,11 @@ def _egocentric_serial(
             scale,
             bias,
             acc,
+            free_acc,
+            lut_mask,
+            lut_ta,
+            inv_area,
+            cols,
         )
 
 
@@ -256,12 +303,21 @@ class EgocentricObservation:
         for axis, size in ((0, self.H), (1, self.W)):
             lo = self._ranges[2 * axis]
             self._cell_pix[axis, :size] = np.searchsorted(lo, np.arange(size), side="right") - 1
+        # free cells per overview pixel (the field does not change; the kernel adds covered and shadow)
+        self._free_acc = np.zeros((o, o), np.float32)
+        if min(self.H, self.W) >= o:
+            pix = self._cell_pix
+            np.add.at(self._free_acc, (pix[0, : self.H, None], pix[1, None, : self.W]), self.free)
         n_win = self.n_window_channels * w * w
         n_ov = self.n_overview_channels * o * o
         if cfg.layout == "image":
             self.shape: tuple[int, ...] = (self.n_window_channels + self.n_overview_channels, w, w)
         else:
             self.shape = (n_win + n_ov,)
+        scale, bias = (255.0, 0.5) if self.dtype == np.uint8 else (1.0, 0.0)
+        self._lut_mask, self._lut_ta = channel_tables(self.dtype, scale, bias, int(cfg.horizon))
+        r_lo, r_hi, c_lo, c_hi = self._ranges
+        self._inv_area = scale / ((r_hi - r_lo)[:, None] * (c_hi - c_lo)[None, :])
         high = 255 if self.dtype == np.uint8 else 1.0
         self.space = spaces.Box(low=0, high=high, shape=self.shape, dtype=self.dtype)
 
@@ -287,7 +343,7 @@ class EgocentricObservation:
         if cfg.forecast == "time_available":
             if self._ta is None or self._ta.shape[0] != sim.B:
                 self._ta = np.empty((sim.B, self.H, self.W), np.int32)  # kept: one array, not one per step
-            ta = sim.time_available(cfg.horizon, out=self._ta)
+            ta = sim.time_available(cfg.horizon, out=self._ta, near=self.window // 2)  # the windows read it
             prob, ta_inv = self._dummy3, 1.0 / cfg.horizon
         else:
             ta, ta_inv = self._dummy3i, 0.0
@@ -306,7 +362,8 @@ class EgocentricObservation:
             ov_ch0 = 0
         _egocentric_serial(
             self.free, covered, sim.shadow, ta, prob, ta_inv, guid, bool(cfg.guidance), sim.pos,
-            ids, w // 2, self._ranges, self._cell_pix, win, ov, ov_ch0, scale, bias,
+            ids, w // 2, self._ranges, self._cell_pix, win, ov, ov_ch0, scale, bias, self._free_acc,
+            self._lut_mask, self._lut_ta, self._inv_area,
         )  # fmt: skip
         if not image:
             nw = cw * w * w

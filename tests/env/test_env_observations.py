@@ -168,3 +168,67 @@ def test_default_guidance_comes_from_the_guided_planner() -> None:
     assert ((g > 0) <= (obs[:, :, 0] > 0)).all()  # guidance only on field cells
     off = EnvCore(sc.with_updates(training=sc.training.model_copy(update={"guidance": False})), 2)
     assert off.reset(seeds=[0, 1])[:, :, 5].max() == 0.0
+
+
+def _egocentric_by_definition(core: EnvCore) -> np.ndarray:
+    """The egocentric image of every drone, written out cell by cell from the documented layout."""
+    from farmcover.env.obs_egocentric import _block_ranges
+
+    sim, cfg = core.sim, core.obs.cfg
+    H, W, k, B = sim.H, sim.W, sim.k, sim.B
+    half, o = cfg.window // 2, cfg.overview
+    covered = sim.covered | sim.skip
+    # the whole map, solved afresh; times 1/horizon as the kernel rounds it (uint8 rounds 212.5 either way)
+    ta = np.minimum(sim.time_available(cfg.horizon) * (1.0 / cfg.horizon), 1.0)
+    rlo, rhi = _block_ranges(H, o)
+    clo, chi = _block_ranges(W, o)
+    out = np.zeros((B, k, 10, cfg.window, cfg.window))
+    for b in range(B):
+        maps = [sim.free, covered[b], sim.shadow[b], ta[b]]
+        for i in range(k):
+            pr, pc = sim.pos[b, i]
+            for y in range(cfg.window):
+                for x in range(cfg.window):
+                    r, c = pr - half + y, pc - half + x
+                    if 0 <= r < H and 0 <= c < W:
+                        for ch, m in enumerate(maps):
+                            out[b, i, ch, y, x] = m[r, c]
+            for d in range(k):
+                r, c = sim.pos[b, d]
+                y, x = r - pr + half, c - pc + half
+                if d != i and 0 <= y < cfg.window and 0 <= x < cfg.window:
+                    out[b, i, 4, y, x] = 1.0
+                for pi in range(o):
+                    for pj in range(o):
+                        if rlo[pi] <= r < rhi[pi] and clo[pj] <= c < chi[pj]:
+                            out[b, i, 9 if d == i else 8, pi, pj] = 1.0
+            for pi in range(o):
+                for pj in range(o):
+                    block = (slice(rlo[pi], rhi[pi]), slice(clo[pj], chi[pj]))
+                    for ch, m in enumerate(maps[:3]):
+                        out[b, i, 5 + ch, pi, pj] = m[block].mean()
+    return out
+
+
+@pytest.mark.parametrize(
+    ("rows", "cols", "dtype"), [(23, 17, "float32"), (23, 17, "uint8"), (5, 8, "float32")]
+)
+def test_egocentric_equals_its_definition_under_a_noisy_wind(rows: int, cols: int, dtype: str) -> None:
+    # pixels that partition the grid (23×17, 7 pixels) and pixels that sample it (5×8 rows < 7 pixels);
+    # the forecast channel is solved only near the drones, the definition solves the whole map
+    sc = scenario(
+        rows=rows, cols=cols, k=3, clouds="wind", max_steps=400,
+        observation={"window": 7, "overview": 7, "guidance": False, "dtype": dtype, "horizon": 12},
+    )  # fmt: skip
+    core = EnvCore(sc, 3)
+    assert core.sim.forecast.mode == "noisy"
+    o = core.reset(seeds=[4, 5, 6])
+    rng = np.random.default_rng(1)
+    scale, bias = (255.0, 0.5) if dtype == "uint8" else (1.0, 0.0)
+    for t in range(40):
+        want = (scale * _egocentric_by_definition(core) + bias).astype(dtype)
+        if dtype == "uint8":
+            np.testing.assert_array_equal(o, want, err_msg=f"step {t}")
+        else:
+            np.testing.assert_allclose(o, want, rtol=0, atol=1e-6, err_msg=f"step {t}")
+        _, o = core.step(rng.integers(0, 5, (3, 3)))
