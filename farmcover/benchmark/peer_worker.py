@@ -19,6 +19,10 @@ Peers (the configuration each is timed in):
 * ``mpe2``: ``mpe2.simple_spread_v4.parallel_env(N=4, max_cycles=25, continuous_actions=False)`` (the
   package's defaults but ``N``).
 
+Memory mode (case 7 of ``farmcover benchmark env --peers``): ``python peer_worker.py memory vmas N_ENVS
+STEPS`` prints one JSON line with the resident set after a two-env warm-up and the peak after building
+``N_ENVS`` envs and stepping them (:func:`memory_main`).
+
 Training mode (``farmcover benchmark train --peers``): ``python peer_worker.py train dsse SETTINGS``, with
 ``SETTINGS`` a JSON object ``{"timesteps", "n_envs", "ppo", "net_arch", "activation", "seed", "out"}``
 (``"check": true`` only reports whether the packages are there), trains stable-baselines3's PPO once on
@@ -344,7 +348,56 @@ def train_main(argv: list[str], proto: IO[str]) -> int:
     return 0
 
 
+def _rss_now() -> int:
+    statm = "/proc/self/statm"
+    if os.path.isfile(statm):
+        with open(statm) as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    return _rss_peak()
+
+
+def _rss_peak() -> int:
+    import resource
+
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return int(peak) if sys.platform == "darwin" else int(peak) * 1024
+
+
+def memory_main(argv: list[str], proto: IO[str]) -> int:
+    """``memory vmas N_ENVS STEPS``: case 7 (:mod:`farmcover.benchmark.memory`), VMAS's side, one JSON line.
+
+    A two-env warm-up first, then the resident set as the baseline, then ``N_ENVS`` envs stepped ``STEPS``
+    times with random actions, then the peak resident set.
+    """
+    import gc
+
+    if len(argv) != 3 or argv[0] != "vmas":
+        print("usage: peer_worker.py memory vmas N_ENVS STEPS", file=sys.stderr)
+        return 2
+    n_envs, steps = int(argv[1]), int(argv[2])
+    try:
+        warm = VmasSpreadPeer(3, 2, 1)
+    except ImportError as exc:
+        proto.write(json.dumps({"missing": "vmas", "error": str(exc)}) + "\n")
+        return 3
+    warm.play()
+    del warm
+    gc.collect()
+    baseline = _rss_now()
+    peer = VmasSpreadPeer(steps, n_envs, 0)
+    peer.play()
+    peak = _rss_peak()
+    proto.write(json.dumps({
+        "side": "vmas", "label": VmasSpreadPeer.label, "n_envs": n_envs, "baseline_bytes": baseline,
+        "peak_bytes": peak, "env_bytes": peak - baseline, "versions": _versions(),
+    }) + "\n")  # fmt: skip
+    return 0
+
+
 def main(argv: list[str]) -> int:
+    if argv and argv[0] == "memory":
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
+        return memory_main(argv[1:], _protocol_stream())
     if argv and argv[0] == "train":
         os.environ.setdefault("OMP_NUM_THREADS", "1")
         return train_main(argv[1:], _protocol_stream())

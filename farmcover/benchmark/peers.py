@@ -441,8 +441,13 @@ def run_peers_benchmark(
     core_batches: Sequence[int] = CORE_BATCHES,
     progress: Callable[[str], None] | None = None,
     bench_dir: Path | None = None,
+    memory_envs: int = 4096,
 ) -> dict[str, Any]:
-    """Build every contender, play the interleaved rounds and return the report (module docstring)."""
+    """Build every contender, play the interleaved rounds and return the report (module docstring).
+
+    ``memory_envs`` > 0 also measures case 7, the peak memory of ``memory_envs`` envs on 64×64 cells
+    beside VMAS's (:mod:`farmcover.benchmark.memory`), after the rounds, each side in a fresh process.
+    """
     if rounds < 1:
         raise ValueError(f"rounds must be at least 1 (got {rounds})")
     load_before = list(os.getloadavg())
@@ -455,6 +460,13 @@ def run_peers_benchmark(
             if isinstance(c.player, PeerProcess):
                 c.player.close()
     report = build_report(ours + theirs, skipped, versions, rounds, scale)
+    if memory_envs > 0:
+        from farmcover.benchmark.memory import memory_case
+
+        if progress:
+            progress(f"benchmark env --peers: memory, B = {memory_envs}")
+        python = peers_python or DEFAULT_PEERS_PYTHON
+        report["memory"] = memory_case(memory_envs, peers_python=python if Path(python).is_file() else None)
     report["load_average_before"] = load_before
     report["load_average_after"] = list(os.getloadavg())
     return report
@@ -546,5 +558,9 @@ def report_markdown(report: dict[str, Any]) -> str:
         f"{_fmt(roof['vecenv_ms_per_step'], ' ms', 2)}; the VecEnv's fraction {_fmt(roof['fraction'], '%')}; "
         f"goal ≥ {100 * roof['goal']:.0f} % {'✓' if roof['meets_goal'] else '✗'}",
     ]
+    if "memory" in report:
+        from farmcover.benchmark.memory import memory_lines
+
+        lines += ["", *memory_lines(report["memory"])]
     lines += report["skipped"]
     return "\n".join(lines)

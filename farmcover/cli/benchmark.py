@@ -33,14 +33,20 @@ def env(
     peers_python: Path | None = typer.Option(
         None, "--peers-python", help="With --peers: the peers' python (default .venv-peers/bin/python)."
     ),
+    memory_envs: int = typer.Option(
+        4096,
+        "--memory-envs",
+        min=0,
+        help="With --peers: envs of the memory case, 64×64 cells (0: skip).",
+    ),
     out: Path | None = typer.Option(
         None, "--out", help="Also write the results as JSON to this file (its folder is made if missing)."
     ),
 ) -> None:
     """Agent-steps/s of farmcover_v0 and of the batched VecEnv (B = 1024), with a toy dict-API reference.
 
-    With --peers: beside DSSE, VMAS and MPE2 in interleaved rounds, with the core's cost exponent and the
-    roofline (farmcover.benchmark.peers)."""
+    With --peers: beside DSSE, VMAS and MPE2 in interleaved rounds, with the core's cost exponent, the
+    roofline and the peak memory beside VMAS's (farmcover.benchmark.peers, farmcover.benchmark.memory)."""
     from farmcover.atomic import check_writable, write_text_atomic
 
     if out is not None:
@@ -51,8 +57,9 @@ def env(
         from farmcover.benchmark.peers import report_markdown, run_peers_benchmark
 
         report = run_peers_benchmark(
-            rounds, scale=scale, peers_python=peers_python, progress=lambda s: typer.echo(s, err=True)
-        )
+            rounds, scale=scale, peers_python=peers_python, progress=lambda s: typer.echo(s, err=True),
+            memory_envs=memory_envs,
+        )  # fmt: skip
         text = json.dumps(report) if as_json else report_markdown(report)
     else:
         from farmcover.benchmark.env import results_json, results_table, run_env_benchmark

@@ -160,8 +160,9 @@ def test_cli_refuses_a_folder_as_out_before_timing(capsys, tmp_path: Path) -> No
 
 def test_tiny_real_run_of_farmcover_side(tmp_path: Path) -> None:
     report = run_peers_benchmark(
-        2, scale=0.01, peers_python=tmp_path / "python", n_envs=16, core_batches=(16, 64, 256)
+        2, scale=0.01, peers_python=tmp_path / "python", n_envs=16, core_batches=(16, 64, 256), memory_envs=0
     )
+    assert "memory" not in report
     assert report["skipped"] == [skip_line(f"{tmp_path / 'python'} not found")]
     assert set(report["contenders"]) == {
         "pettingzoo_egocentric", "pettingzoo_views", "pettingzoo_study", "vecenv_egocentric",
@@ -190,3 +191,21 @@ def test_tiny_real_run_of_farmcover_side(tmp_path: Path) -> None:
     assert json.loads(path.read_text(encoding="utf-8"))["contenders"].keys() == report["contenders"].keys()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["env_peers.json"]
     assert "peers skipped:" in report_markdown(report).splitlines()[-1]
+
+
+def test_memory_case_counts_the_env_above_its_baseline(tmp_path: Path) -> None:
+    from farmcover.benchmark.memory import GOAL, memory_case, memory_lines
+
+    case = memory_case(64, size=16, steps=3, peers_python=tmp_path / "python")
+    ours = case["farmcover"]
+    assert "error" not in ours, ours
+    assert ours["n_envs"] == 64 and ours["label"].startswith("FarmcoverVecEnv B = 64, 16×16")
+    assert ours["obs_bytes"] == 64 * 4 * 10 * 11 * 11 * 4  # one float32 observation array
+    # the Sim's cells alone: covered and shadow (bool) and visits (int32) of every env
+    assert ours["state_bytes"] > 64 * 16 * 16 * (1 + 1 + 4)
+    assert ours["peak_bytes"] >= ours["baseline_bytes"] > 0
+    assert ours["env_bytes"] == ours["peak_bytes"] - ours["baseline_bytes"]
+    assert case["ratio"] == pytest.approx(ours["env_bytes"] / (ours["state_bytes"] + ours["obs_bytes"]))
+    assert case["meets_goal"] == (case["ratio"] <= GOAL) and case["vmas"] is None
+    lines = memory_lines(case)
+    assert "FarmcoverVecEnv B = 64" in lines[0] and lines[1].endswith("(no peers python)")
