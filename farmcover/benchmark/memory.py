@@ -3,8 +3,8 @@
 Each side runs in a fresh child process, so neither counts the other's memory. The child imports its
 packages, builds and steps a two-env copy of the case (so that the compiled kernels are loaded and
 counted with the code, not with the env), reads its resident set size (the *baseline*), builds ``B`` envs,
-plays ``STEPS`` steps of uniform random actions and reads its peak resident set size (``ru_maxrss``). The
-*env's memory* is the peak minus the baseline.
+plays ``STEPS`` steps of uniform random actions and reads its peak resident set size (``VmHWM`` on Linux,
+see :func:`rss_peak`). The *env's memory* is the peak minus the baseline.
 
 farmcover's child also adds up the bytes of the arrays the env holds: the *state arrays* (the Sim's
 drones and cells, the clouds' state, the random blocks) and one *observation array* (the ``B·k``
@@ -46,7 +46,17 @@ def rss_now() -> int:
 
 
 def rss_peak() -> int:
-    """The peak resident set size of this process, in bytes (``ru_maxrss``: KiB on Linux, bytes on macOS)."""
+    """The peak resident set size of this process, in bytes.
+
+    Linux: ``VmHWM`` of ``/proc/self/status``, the peak of this program's own memory. Not ``ru_maxrss``:
+    Linux keeps that across ``execve``, so a child started by a big process reports at least the parent's
+    size at the fork. Elsewhere ``ru_maxrss`` (bytes on macOS).
+    """
+    status = Path("/proc/self/status")
+    if status.is_file():
+        for line in status.read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return int(peak) if sys.platform == "darwin" else int(peak) * 1024
 

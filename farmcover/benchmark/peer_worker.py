@@ -357,8 +357,14 @@ def _rss_now() -> int:
 
 
 def _rss_peak() -> int:
+    # VmHWM, not ru_maxrss, which Linux keeps across execve (see farmcover.benchmark.memory.rss_peak)
     import resource
 
+    if os.path.isfile("/proc/self/status"):
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return int(peak) if sys.platform == "darwin" else int(peak) * 1024
 

@@ -194,9 +194,14 @@ def test_tiny_real_run_of_farmcover_side(tmp_path: Path) -> None:
 
 
 def test_memory_case_counts_the_env_above_its_baseline(tmp_path: Path) -> None:
-    from farmcover.benchmark.memory import GOAL, memory_case, memory_lines
+    import numpy as np
 
+    from farmcover.benchmark.memory import GOAL, memory_case, memory_lines, rss_now
+
+    big = np.ones(400 * 2**20, np.uint8)  # this process grows: a child must not count it (ru_maxrss would)
     case = memory_case(64, size=16, steps=3, peers_python=tmp_path / "python")
+    assert case["farmcover"]["peak_bytes"] < rss_now()
+    del big
     ours = case["farmcover"]
     assert "error" not in ours, ours
     assert ours["n_envs"] == 64 and ours["label"].startswith("FarmcoverVecEnv B = 64, 16×16")
