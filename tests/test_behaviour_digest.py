@@ -2,7 +2,8 @@
 
 A refactor must not change what farmcover does. This test plays, for every scenario file under
 ``scenarios/`` and every planner (and each shipped policy on the scenario it was trained for), two seeded
-episodes side by side for the first ``STEPS`` steps (``BIG_STEPS`` on a whole farm), and hashes the
+episodes side by side for the first ``STEPS`` steps (``BIG_STEPS`` on a whole farm, fewer for the
+``SLOW_METHODS`` on big fields), and hashes the
 actions, the drones' cells and the covered cells of every step. The hashes are recorded in
 ``tests/data/behaviour_digest.json``; a change of behaviour shows as a changed hash, named by scenario and
 method.
@@ -32,6 +33,11 @@ RECORD = ROOT / "tests" / "data" / "behaviour_digest.json"
 STEPS = 16
 #: fields above this many cells are played for ``BIG_STEPS`` steps only (a whole farm: seconds per step)
 BIG_CELLS, BIG_STEPS = 2_000, 2
+#: method → (cloud model, free cells, steps): a method whose decisions take seconds there plays only
+#: ``steps`` steps on fields of that model above that many free cells (``sampled-rollout`` races up to 2048
+#: sampled futures per decision under ``grid`` obstacles: on the 16×16 study grids 16 steps took 401 s and
+#: 139 s, 4 steps take a quarter of that; under other models it is ``frontier-rollout``, fast)
+SLOW_METHODS = {"sampled-rollout": ("grid", 100, 4)}
 SEEDS = (0, 1)
 
 
@@ -56,7 +62,12 @@ def _digest(scenario: Path, method: str) -> str:
         policy = get_planner(method)
     policy.reset(sim)
     h = hashlib.sha256()
-    for _ in range(STEPS if sim.n_free <= BIG_CELLS else BIG_STEPS):
+    steps = STEPS if sim.n_free <= BIG_CELLS else BIG_STEPS
+    if method in SLOW_METHODS:
+        model, cells, few = SLOW_METHODS[method]
+        if sc.clouds.model == model and sim.n_free > cells:
+            steps = min(steps, few)
+    for _ in range(steps):
         if sim.done.all():
             break
         acts = np.asarray(policy.act(sim), dtype=np.int64)
