@@ -84,6 +84,11 @@ farmcover_v0.parallel_env(scenario=None, render_mode=None, max_cycles=None, **kw
 env keeps and rewrites at the next step or reset (as gymnasium's vector envs with `copy=False`): copy an
 observation to keep it; a step then allocates nothing that grows with the drones.
 
+`action_masks`: True adds `infos[agent]["action_mask"]` at every reset and step: an `int8` array of the
+five actions, 0 for a move that will be refused whatever the other drones do, as far as the scenario's
+information tells (`farmcover.sim.Sim.action_mask`: walls, later drones' cells, and shadows only where
+the forecast of the next step is certain). False by default.
+
 `infos`: True (default) fills `infos[agent]` with the reward terms, `new_cells`, `collided` and
 `TimeLimit.truncated` each step (a :class:`StepInfo`: a dict whose reward terms are made when it is
 first read). False gives the same empty dicts every step (nothing built or allocated for them).
@@ -99,6 +104,8 @@ Any key of the `observation` section (`preset`, `window`, `overview`, `guidance`
   or the labelled ``oracle``); the ``grid`` obstacles' next move is no longer visible a step early
   (``forecast: {mode: oracle, oracle_steps: 1}`` shows it, labelled). Dynamics, rewards, random draws
   and so every episode are unchanged, which is why the name keeps its version.
+* v0, action masks: `action_masks=True` adds `infos[agent]["action_mask"]`; the infos' reward terms are
+  made when first read (`StepInfo`, the same dict). Off by default, episodes unchanged.
 """
 
 from __future__ import annotations
@@ -148,6 +155,7 @@ class FarmcoverParallelEnv(ParallelEnv):
         guidance_provider: Any = None,
         copy: bool = True,
         infos: bool = True,
+        action_masks: bool = False,
         **observation: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -174,6 +182,7 @@ class FarmcoverParallelEnv(ParallelEnv):
         self.state_space = spaces.Box(0.0, 1.0, shape=((3 + self.k) * H * W,), dtype=np.float32)
         self._actions = np.full((1, self.k), STAY, dtype=np.int64)
         self._infos = bool(infos)
+        self._masks = bool(action_masks)
         self._no_infos: dict[str, dict[str, Any]] = {a: {} for a in self.possible_agents}
         # copy=False: every observation is a view of one kept array, rewritten by the next step
         self._obs_buf = None if copy else np.empty((1, self.k, *base.shape), base.dtype)
@@ -198,7 +207,11 @@ class FarmcoverParallelEnv(ParallelEnv):
         self.agents = self.possible_agents[:]
         self._trail = [self.sim.pos[0].copy()] if self.render_mode else []
         views = self._obs_views or obs[0]
-        infos = {a: {} for a in self.possible_agents} if self._infos else self._no_infos
+        if self._masks:
+            masks = zip(self.possible_agents, self._action_masks(), strict=True)
+            infos = {a: {"action_mask": m} for a, m in masks}
+        else:
+            infos = {a: {} for a in self.possible_agents} if self._infos else self._no_infos
         return dict(zip(self.possible_agents, views, strict=True)), infos
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
@@ -220,6 +233,11 @@ class FarmcoverParallelEnv(ParallelEnv):
         terms_out = dict.fromkeys(agents, terminated)
         truncs = dict.fromkeys(agents, truncated)
         infos = self._step_infos(res, truncated) if self._infos else self._no_infos
+        if self._masks:
+            if not self._infos:
+                infos = {a: {} for a in agents}
+            for a, m in zip(agents, self._action_masks(), strict=True):
+                dict.__setitem__(infos[a], "action_mask", m)  # stored as it is (a StepInfo stays unread)
         if self.render_mode:
             self._trail.append(self.sim.pos[0].copy())
             del self._trail[:-TRAIL_STEPS]
@@ -236,6 +254,11 @@ class FarmcoverParallelEnv(ParallelEnv):
         every step) the first time anything reads it.
         """
         return StepInfo.of_step(res, truncated, self.possible_agents)
+
+    def _action_masks(self) -> np.ndarray:
+        """``int8[k, 5]``: 1 for the actions :meth:`farmcover.sim.Sim.action_mask` allows (PettingZoo's
+        ``action_mask`` convention), a fresh array each call."""
+        return self.sim.action_mask()[0].astype(np.int8)
 
     def state(self) -> np.ndarray:
         """``float32[(3 + k)·H·W]``: free, covered and shadow masks, then one position mask per drone."""

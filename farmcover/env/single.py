@@ -94,6 +94,11 @@ class SingleDroneEnv(gym.Env[np.ndarray, np.int64]):
         obs, rew, term, trunc, infos = self._par.step({"drone_0": a})
         return obs["drone_0"], rew["drone_0"], term["drone_0"], trunc["drone_0"], infos["drone_0"]
 
+    def action_masks(self) -> np.ndarray:
+        """``bool[5]``: the actions that are not refused for certain (:meth:`farmcover.sim.Sim.action_mask`);
+        the method sb3-contrib's ``MaskablePPO`` looks for."""
+        return self._par.sim.action_mask()[0, 0]
+
     def render(self) -> Any:  # an RGB array, or None (gymnasium types it as its RenderFrame)
         return self._par.render()
 

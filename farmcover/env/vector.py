@@ -191,12 +191,21 @@ class FarmcoverVecEnv(VecEnv):
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
     ) -> list[Any]:
-        """``render`` gives each slot's frame; other names call the VecEnv's method once per slot."""
+        """``render`` gives each slot's frame and ``action_masks`` each slot's mask (as sb3-contrib's
+        ``MaskablePPO`` asks for them); other names call the VecEnv's method once per slot."""
         slots = self._indices(indices)
         if method_name == "render":
             return [self._frame(s // self.k) for s in slots]
+        if method_name == "action_masks":
+            masks = self.action_masks()
+            return [masks[s] for s in slots]
         method = getattr(self, method_name)
         return [method(*method_args, **method_kwargs) for _ in slots]
+
+    def action_masks(self) -> np.ndarray:
+        """``bool[n_envs · k, 5]``: each slot's actions that are not refused for certain, for the
+        observations last returned (:meth:`farmcover.sim.Sim.action_mask`)."""
+        return self.core.sim.action_mask().reshape(self.num_envs, -1)
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._indices(indices)]

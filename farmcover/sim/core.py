@@ -73,7 +73,7 @@ from farmcover.errors import ScenarioError
 from farmcover.field.corridors import bridge_parts
 from farmcover.field.grid import FieldGrid
 from farmcover.sim.forecast import Forecaster
-from farmcover.sim.kernels import reset_drones, step_drones, step_prelude
+from farmcover.sim.kernels import action_mask, reset_drones, step_drones, step_prelude
 from farmcover.sim.registry import make_cloud_model
 from farmcover.sim.rng import BatchRng
 
@@ -161,6 +161,7 @@ class Sim:
         )
         self._all = np.arange(B, dtype=np.int64)
         self._ids = np.empty(B, dtype=np.int64)  # filled by each step with the envs not done
+        self._no_shadow = np.zeros((1, 1, 1), dtype=bool)  # action_mask's stand-in when shadows are unknown
         self._plan_mask: NDArray[np.bool_] | None = None
         self._was_reset = False
 
@@ -362,6 +363,26 @@ class Sim:
         if near is not None and out is not None:
             return self.forecast.time_available(h, self.t, out=out, near=(self.pos, int(near)))
         return self.forecast.time_available(h, self.t, out=out)
+
+    def action_mask(self) -> NDArray[np.bool_]:
+        """``bool[B, k, 5]``: false for the actions that will be refused whatever the other drones do.
+
+        What a decision may know, and nothing more: a move off the grid or onto a no-fly cell, and a move
+        onto the current cell of a later drone (drones move in index order, so it is still there when this
+        one moves), are refused for certain. A move onto a cell shadowed at the next step is masked only
+        where the scenario's forecast of that step is certain (``sim.forecast.exact``: no clouds or a
+        static mask, ``forecast: model`` of the exact ``wind`` model, or the labelled oracle); under any
+        other forecast such a move may still succeed and stays allowed. A move onto the cell an earlier
+        drone moves into is refused too but cannot be known before the actions are chosen. ``STAY`` is
+        always allowed. A drone with an empty battery ignores its action (every entry is true).
+        """
+        out = np.empty((self.B, self.k, 5), dtype=bool)
+        if self.forecast.exact and not self.clouds.always_clear:
+            nxt = np.ascontiguousarray(self.forecast.shadow_forecast(1, self.t)[:, 0] > 0.5)
+            action_mask(self.pos, self.passable, nxt, True, out)
+        else:
+            action_mask(self.pos, self.passable, self._no_shadow, False, out)
+        return out
 
     # ------------------------------------------------------------------ planning views
     def settled(self, b: int) -> NDArray[np.bool_]:

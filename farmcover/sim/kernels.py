@@ -221,3 +221,42 @@ def step_prelude(
             if pos[b] > low:
                 refill = True
     return ok, n, refill
+
+
+@numba.njit(cache=True)
+def action_mask(
+    pos: NDArray[np.int64],
+    passable: NDArray[np.bool_],
+    shadow_next: NDArray[np.bool_],
+    use_shadow: bool,
+    out: NDArray[np.bool_],
+) -> None:
+    """``out[b, i, a]``: false where drone ``i``'s move ``a`` is refused whatever the others do.
+
+    Refused for certain: a target off the grid or on a no-fly cell, one on the current cell of a later
+    drone (drones move in index order, so it is still there), and, with ``use_shadow``, one shadowed at
+    the next step in ``shadow_next[b]`` (``bool[B, H, W]``, given only when that is certain). ``STAY`` is
+    always true.
+    """
+    B, k = pos.shape[0], pos.shape[1]
+    H, W = passable.shape
+    # highest index of a drone on each cell (a shared launch cell holds several), -1 when none
+    last = np.full((H, W), -1, np.int64)
+    for b in range(B):
+        for i in range(k):
+            r, c = pos[b, i, 0], pos[b, i, 1]
+            last[r, c] = max(last[r, c], i)
+        for i in range(k):
+            r, c = pos[b, i, 0], pos[b, i, 1]
+            for a in range(4):
+                rr = r + _DR[a]
+                cc = c + _DC[a]
+                ok = 0 <= rr < H and 0 <= cc < W
+                if ok:
+                    ok = passable[rr, cc] and last[rr, cc] <= i
+                if ok and use_shadow:
+                    ok = not shadow_next[b, rr, cc]
+                out[b, i, a] = ok
+            out[b, i, 4] = True
+        for i in range(k):
+            last[pos[b, i, 0], pos[b, i, 1]] = -1

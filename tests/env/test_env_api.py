@@ -143,3 +143,41 @@ def test_step_infos_read_as_plain_dicts_and_are_built_only_when_read() -> None:
     for _ in range(5):
         env.step({a: int(np.random.default_rng(0).integers(0, 5)) for a in env.agents})
     assert kept == step()[1]["drone_2"]
+
+
+def test_action_masks_in_infos_and_for_maskable_ppo() -> None:
+    import numpy as np
+
+    from farmcover.env.single import SingleDroneEnv
+    from farmcover.env.vector import FarmcoverVecEnv
+
+    sc = scenario(k=3, clouds="grid")
+    plain = farmcover_v0.parallel_env(sc)
+    _, infos = plain.reset(seed=4)
+    assert all("action_mask" not in i for i in infos.values())  # off by default
+    env = farmcover_v0.parallel_env(sc, action_masks=True)
+    _, infos = env.reset(seed=4)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        want = env.sim.action_mask()[0]
+        for i, agent in enumerate(env.possible_agents):
+            mask = infos[agent]["action_mask"]
+            assert mask.dtype == np.int8 and mask.shape == (5,)
+            np.testing.assert_array_equal(mask, want[i])
+        _, _, _, _, infos = env.step({a: int(rng.integers(0, 5)) for a in env.agents})
+    assert list(infos["drone_0"])[-1] == "action_mask" and "reward_terms" in infos["drone_0"]
+    bare = farmcover_v0.parallel_env(sc, action_masks=True, infos=False)
+    bare.reset(seed=4)
+    _, _, _, _, infos = bare.step({})
+    assert set(infos["drone_1"]) == {"action_mask"}
+    # the VecEnv: one mask per slot (env · k + drone), also through env_method as MaskablePPO asks
+    venv = FarmcoverVecEnv(sc, 2, seed=4)
+    venv.reset()
+    masks = venv.action_masks()
+    assert masks.shape == (6, 5) and masks.dtype == bool
+    np.testing.assert_array_equal(masks, venv.sim.action_mask().reshape(6, 5))
+    np.testing.assert_array_equal(np.stack(venv.env_method("action_masks")), masks)
+    np.testing.assert_array_equal(np.stack(venv.env_method("action_masks", indices=[4])), masks[[4]])
+    single = SingleDroneEnv(scenario(k=1, clouds="grid"))
+    single.reset(seed=1)
+    np.testing.assert_array_equal(single.action_masks(), single.core.sim.action_mask()[0, 0])
