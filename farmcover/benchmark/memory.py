@@ -67,7 +67,7 @@ def _nbytes(obj: Any) -> int:
 
 def measure_farmcover(n_envs: int, size: int, steps: int, bench_dir: Path | None = None) -> dict[str, Any]:
     """farmcover's side, in this process (call it in a fresh one): see the module docstring."""
-    from farmcover.benchmark.peers import BENCH_DIR
+    from farmcover.benchmark.env import BENCH_DIR
     from farmcover.config import load_scenario
     from farmcover.env.vector import FarmcoverVecEnv
 
