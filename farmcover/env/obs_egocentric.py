@@ -95,8 +95,8 @@ def _egocentric_env(
     half: int,
     ranges: np.ndarray,  # int64[4, o]: row_lo, row_hi, col_lo, col_hi of each overview pixel
     cell_pix: np.ndarray,  # int64[2, max(H, W)]: the pixel row of each grid row, the pixel col of each col
-    win: np.ndarray,  # C-contiguous [n, k, Cw, w, w] (float32 or uint8)
-    ov: np.ndarray,  # C-contiguous [n, k, Co, o, o]; may be ``win`` itself (image layout)
+    win: np.ndarray,  # [n, k, Cw, w, w] (float32 or uint8): ``out`` itself, or a view of its flat rows
+    ov: np.ndarray,  # [n, k, Co, o, o]; ``win`` itself (image layout) or a view of the flat rows
     ov_ch0: int,  # first overview channel in ``ov``
     scale: float,
     bias: float,
@@ -357,16 +357,14 @@ class EgocentricObservation:
             win = ov = out
             ov_ch0 = cw
         else:
-            win = np.empty((n, k, cw, w, w), self.dtype)
-            ov = np.empty((n, k, co, o, o), self.dtype)
+            # views of the flat rows (splitting the last axis needs no copy): the kernel writes into out
+            nw = cw * w * w
+            win = out[:, :, :nw].reshape(n, k, cw, w, w)
+            ov = out[:, :, nw:].reshape(n, k, co, o, o)
             ov_ch0 = 0
         _egocentric_serial(
             self.free, covered, sim.shadow, ta, prob, ta_inv, guid, bool(cfg.guidance), sim.pos,
             ids, w // 2, self._ranges, self._cell_pix, win, ov, ov_ch0, scale, bias, self._free_acc,
             self._lut_mask, self._lut_ta, self._inv_area,
         )  # fmt: skip
-        if not image:
-            nw = cw * w * w
-            out[:, :, :nw] = win.reshape(n, k, nw)
-            out[:, :, nw:] = ov.reshape(n, k, -1)
         return out
