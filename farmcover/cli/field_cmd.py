@@ -1,4 +1,5 @@
-"""``farmcover field info FILE``: what a field file holds, how it was repaired, and its grid."""
+"""``farmcover field info FILE``: what a field file holds, how it was repaired, and its grid; ``farmcover
+field random --out DIR``: a procedural field with a scenario that flies it."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import typer
 
 from farmcover.errors import FarmcoverError
 
-field_app = typer.Typer(help="Inspect field boundary files.", no_args_is_help=True)
+field_app = typer.Typer(help="Inspect field boundary files, or draw random ones.", no_args_is_help=True)
 
 
 @field_app.command("info")
@@ -115,6 +116,52 @@ def _print_text(file: Path, i: dict[str, Any], cell_size: float, cell_rule: str)
         typer.echo(f"  note: {plain(n)}")
     if "png" in i:
         typer.echo(f"  wrote {plain(i['png'])}")
+
+
+@field_app.command("random")
+def random_cmd(
+    out: Path = typer.Option(..., "--out", help="Folder for field.geojson, no_fly.geojson, scenario.yaml."),
+    kind: str = typer.Option("blob", "--kind", help="blob, strip, l or rect."),
+    seed: int = typer.Option(0, "--seed", help="The same seed and options give the same field."),
+    area_ha: float = typer.Option(20.0, "--area-ha", help="Area to cover, holes removed (hectares)."),
+    holes: int = typer.Option(0, "--holes", min=0, help="Holes in the field (ponds, farmyards)."),
+    no_fly: int = typer.Option(0, "--no-fly", min=0, help="No-fly areas inside the field (own file)."),
+    origin: str = typer.Option("5.0,52.0", "--origin", help="Where the field lies: LON,LAT in degrees."),
+    drones: int = typer.Option(2, "--drones", min=1, max=256, help="fleet.count of the scenario written."),
+    cell_size: float = typer.Option(10.0, "--cell-size", min=0.1, help="cell.size_m of the scenario."),
+    png: Path | None = typer.Option(None, "--png", help="Also draw the scenario's grid to this PNG."),
+) -> None:
+    """Draw a random field of a chosen shape and area and write it with a scenario that flies it.
+
+    The field is a GeoJSON polygon in lon/lat (holes as interior rings), the no-fly areas a second
+    GeoJSON file, and scenario.yaml refers to both (farmcover.field.procedural)."""
+    from farmcover.atomic import check_writable
+    from farmcover.field.procedural import random_field, write_field
+
+    try:
+        lon, lat = (float(v) for v in origin.split(","))
+    except ValueError:
+        raise FarmcoverError(f"--origin {origin!r}: give LON,LAT in degrees, e.g. 5.0,52.0") from None
+    if out.exists() and not out.is_dir():
+        raise FarmcoverError(f"--out {out}: exists and is not a folder")
+    if png is not None and png.parent.resolve() != out.resolve():  # one inside --out: checked once it exists
+        check_writable(png, "--png file")
+    drawn = random_field(seed, kind, area_ha, holes, no_fly, (lon, lat))
+    written = write_field(drawn, out, drones=drones, cell_size_m=cell_size)
+    for path in written:
+        typer.echo(f"wrote {path}")
+    typer.echo(
+        f"{drawn.kind} field, seed {drawn.seed}: {drawn.area_ha:.2f} ha in {drawn.crs}, "
+        f"{len(drawn.field.interiors)} hole(s), {len(drawn.no_fly)} no-fly area(s)"
+    )
+    if png is not None:
+        from farmcover.config import load_scenario
+        from farmcover.field import build_grid
+        from farmcover.field.plot import save_field_png
+
+        check_writable(png, "--png file")
+        save_field_png(build_grid(load_scenario(written[-1])), png)
+        typer.echo(f"wrote {png}")
 
 
 def register(app: typer.Typer) -> None:
