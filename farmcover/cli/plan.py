@@ -15,8 +15,20 @@ if TYPE_CHECKING:
 
 
 def plan(
-    scenario: Path = typer.Argument(..., help="Scenario YAML file."),
+    scenario: Path = typer.Argument(
+        ...,
+        help="Scenario YAML file, or a field file (GeoJSON, Shapefile, KML/KMZ, ISOXML, WKT) to plan as is.",
+    ),
     out: Path = typer.Option(..., "--out", help="Output folder (created if missing)."),
+    drones: int | None = typer.Option(
+        None, "--drones", min=1, max=256, help="With a field file: the fleet's drones (default 1)."
+    ),
+    cell_size: float | None = typer.Option(
+        None, "--cell-size", min=0.01, help="With a field file: the cell edge in metres (default 10)."
+    ),
+    feature: str | None = typer.Option(
+        None, "--feature", help="With a field file: feature index, name or attribute=value (default all)."
+    ),
     planner: str | None = typer.Option(
         None,
         "--planner",
@@ -51,7 +63,10 @@ def plan(
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object."),
 ) -> None:
-    """Plan the field's coverage; write missions for QGroundControl, Mission Planner and Google Earth."""
+    """Plan the field's coverage; write missions for QGroundControl, Mission Planner and Google Earth.
+
+    SCENARIO may be a field file instead: it is planned with the defaults of a scenario (10 m cells, no
+    clouds, the default fleet and flight) and --drones drones, --cell-size and --feature."""
     from farmcover.atomic import remove_stale_partials
     from farmcover.cli.terminal import markup_safe
     from farmcover.config import load_scenario
@@ -62,7 +77,10 @@ def plan(
 
     planner = _planner_or_policy(planner, policy_path, trust_model)
     fmts = _check_options(planner, formats, firmware, altitude_step, out)  # before any planning
-    sc = load_scenario(scenario)
+    sc = _scenario_of(scenario, drones, cell_size, feature) if not _is_yaml(scenario) else None
+    if sc is None:
+        _only_with_a_field_file(scenario, drones, cell_size, feature)
+        sc = load_scenario(scenario)
     grid = build_grid(sc)
     run_seed = sc.evaluation.seed if seed is None else seed
     policy = None
@@ -92,6 +110,48 @@ def plan(
         return
     name = markup_safe(sc.display_name)  # a name like '[/bold]' is text, not rich markup
     _print_table(name, planned, rows, sc.fleet.speed_mps, written, out, missions.flight)
+
+
+def _is_yaml(path: Path) -> bool:
+    return path.suffix.lower() in (".yaml", ".yml")
+
+
+def _only_with_a_field_file(
+    scenario: Path, drones: int | None, cell_size: float | None, feature: str | None
+) -> None:
+    from farmcover.errors import ScenarioError
+
+    given = [
+        name
+        for name, v in (("--drones", drones), ("--cell-size", cell_size), ("--feature", feature))
+        if v is not None
+    ]
+    if given:
+        raise ScenarioError(
+            f"{scenario}: {', '.join(given)}: only with a field file as SCENARIO; a scenario sets "
+            "fleet.count, cell.size_m and field.feature itself"
+        )
+
+
+def _scenario_of(path: Path, drones: int | None, cell_size: float | None, feature: str | None) -> Any:
+    """The scenario of a field file planned as is: its features, ``cell_size`` cells, ``drones`` drones."""
+    from farmcover.config import scenario_from_dict
+    from farmcover.errors import ScenarioError
+    from farmcover.field.pipeline import parse_feature_option
+
+    if not path.exists():
+        raise ScenarioError(f"{path}: field file not found")
+    field: dict[str, Any] = {"path": str(path.resolve())}
+    if feature is not None:
+        field["feature"] = parse_feature_option(feature)
+    data = {
+        "name": path.stem,
+        "description": f"{path.name} planned as is: {drones or 1} drone(s), {cell_size or 10.0:g} m cells.",
+        "field": field,
+        "cell": {"size_m": 10.0 if cell_size is None else cell_size},
+        "fleet": {"count": 1 if drones is None else drones},
+    }
+    return scenario_from_dict(data)
 
 
 def _planner_or_policy(planner: str | None, policy_path: Path | None, trust_model: bool) -> str:

@@ -266,3 +266,30 @@ def test_missing_out_is_a_usage_error(anchored: Path, capsys) -> None:
     assert main(["plan", str(anchored)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["error: Missing option '--out'."]
+
+
+def test_a_field_file_is_planned_as_is(shared_data: Path, tmp_path: Path, capsys) -> None:
+    # an agronomist's file straight to missions: the KML polygon of QGroundControl's own import test
+    kml = shared_data / "fields" / "kml" / "qgc-polygon-area-test.kml"
+    args = ["plan", str(kml), "--drones", "2", "--cell-size", "5", "--out", str(tmp_path / "m"), "--json"]
+    code = main(args)
+    out = capsys.readouterr().out
+    assert code == 0
+    summary = json.loads(out)
+    assert summary["coverage"] == 1.0 and len(summary["drones"]) == 2
+    from farmcover.cli.plan import _scenario_of
+
+    grid = build_grid(_scenario_of(kml, 2, 5.0, None))  # what the command planned
+    cells: set[tuple[int, int]] = set()
+    for i in range(2):
+        cells |= _cells_flown(grid, tmp_path / "m" / f"qgc-polygon-area-test_drone{i}.plan")
+    free = {tuple(c) for c in np.argwhere(grid.free).tolist()}
+    assert free <= cells  # every cell to image is flown over
+    # the options that belong to a field file are refused with a scenario, and a missing file is named
+    yaml = Path(__file__).resolve().parents[2] / "scenarios" / "two_drones.yaml"
+    assert main(["plan", str(yaml), "--drones", "2", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "--drones: only with a field file as SCENARIO" in err and err.count("\n") == 1
+    assert main(["plan", str(tmp_path / "none.geojson"), "--out", str(tmp_path / "x")]) == 2
+    assert capsys.readouterr().err.strip() == f"error: {tmp_path / 'none.geojson'}: field file not found"
+    assert not (tmp_path / "x").exists()
