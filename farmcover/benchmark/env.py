@@ -355,3 +355,49 @@ def results_json(results: list[CaseResult], repeats: int) -> dict[str, Any]:
         "python": platform.python_version(),
         "cases": [asdict(r) for r in results],
     }
+
+
+def profile_cases(scale: float = 1.0, n_envs: int = 1024, top: int = 12) -> str:
+    """``farmcover benchmark env --profile``: where a step's time goes, by function (cProfile).
+
+    Two cases of ``scenarios/bench/egocentric_32x32_wind.yaml``: ``farmcover_v0`` with its defaults for
+    3000 steps, and the VecEnv at ``n_envs`` envs for 20 steps (both times ``scale``), each after one
+    untimed round. Lists the ``top`` functions by their own time, in µs per step. cProfile adds about a
+    microsecond to every Python call it sees, so Python's share reads larger than it is; numba kernels
+    show as single calls whose time includes the handling of their arguments.
+    """
+    import cProfile
+    import pstats
+
+    from farmcover.config import load_scenario
+    from farmcover.env.vector import FarmcoverVecEnv
+    from farmcover.field import build_grid
+
+    sc = load_scenario(BENCH_DIR / "egocentric_32x32_wind.yaml")
+    cases: list[tuple[str, PettingZooRounds | VecEnvRounds]] = [
+        ("farmcover_v0, 32×32, 4 drones, wind, egocentric", PettingZooRounds(sc, max(20, int(3000 * scale)))),
+        (
+            f"FarmcoverVecEnv B = {n_envs}, the same scenario",
+            VecEnvRounds(FarmcoverVecEnv(sc, n_envs, seed=0, grid=build_grid(sc)), max(2, int(20 * scale))),
+        ),
+    ]
+    lines: list[str] = []
+    for label, player in cases:
+        player.play()  # warm-up: kernels loaded, buffers touched
+        prof = cProfile.Profile()
+        prof.enable()
+        played = player.play()
+        prof.disable()
+        stats = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+        rows = sorted(stats.items(), key=lambda kv: kv[1][2], reverse=True)[:top]
+        total = sum(v[2] for v in stats.values())
+        per_step = 1e6 * total / played.steps
+        lines += [f"{label}: {played.steps} steps, {per_step:,.1f} µs a step under cProfile",
+                  "| function | calls a step | own µs a step | share |", "|---|---:|---:|---:|"]  # fmt: skip
+        for (path, line, name), (_cc, nc, tt, _ct, _callers) in rows:
+            where = f"{Path(path).name}:{line}({name})" if line else name
+            lines.append(
+                f"| `{where}` | {nc / played.steps:.2f} | {1e6 * tt / played.steps:,.2f} | {tt / total:.0%} |"
+            )
+        lines.append("")
+    return "\n".join(lines).rstrip()

@@ -33,6 +33,9 @@ def env(
     peers_python: Path | None = typer.Option(
         None, "--peers-python", help="With --peers: the peers' python (default .venv-peers/bin/python)."
     ),
+    profile: bool = typer.Option(
+        False, "--profile", help="Print where a step's time goes, by function (cProfile), instead."
+    ),
     memory_envs: int = typer.Option(
         4096,
         "--memory-envs",
@@ -53,6 +56,11 @@ def env(
         if not out.parent.exists():  # a fresh checkout has no results/ folder yet
             out.parent.mkdir(parents=True)
         check_writable(out, "--out file")
+    if profile:
+        from farmcover.benchmark.env import profile_cases
+
+        typer.echo(profile_cases(scale=scale))
+        return
     if peers:
         from farmcover.benchmark.peers import report_markdown, run_peers_benchmark
 

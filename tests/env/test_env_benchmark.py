@@ -28,3 +28,22 @@ def test_benchmark_env_json(capsys) -> None:
     assert cases["batched_study"]["n_envs"] == 1024 and cases["batched_study"]["drones"] == 2
     assert cases["pettingzoo"]["obs_shape"] == [10, 11, 11]
     assert all(np.isfinite(c["agent_steps_per_s"]) and c["agent_steps_per_s"] > 0 for c in cases.values())
+
+
+def test_profile_lists_the_kernels_of_both_cases(capsys) -> None:
+    from farmcover.benchmark.env import profile_cases
+
+    text = profile_cases(scale=0.01, n_envs=8, top=40)
+    head_pz, head_vec = (ln for ln in text.splitlines() if "a step under cProfile" in ln)
+    assert head_pz.startswith("farmcover_v0, 32×32, 4 drones, wind, egocentric: 30 steps")
+    assert head_vec.startswith("FarmcoverVecEnv B = 8, the same scenario: 2 steps")
+    pz, vec = text.split("\n\nFarmcoverVecEnv")
+    for part in (pz, vec):
+        # the numba kernels of a step, once a step each: the drones, the wind, the forecast, the image
+        for kernel in ("step_drones", "wind_advance", "wind_ta_near", "_egocentric_serial"):
+            row = next(ln for ln in part.splitlines() if f"({kernel})" in ln)
+            assert row.split("|")[2].strip() == "1.00", row
+    shares = [int(ln.split("|")[4].strip().rstrip("%")) for ln in pz.splitlines() if ln.startswith("| `")]
+    assert shares == sorted(shares, reverse=True) and all(0 <= x <= 100 for x in shares)  # by own time
+    assert main(["benchmark", "env", "--profile", "--scale", "0.01"]) == 0
+    assert "FarmcoverVecEnv B = 1024" in capsys.readouterr().out
