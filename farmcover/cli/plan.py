@@ -14,21 +14,27 @@ if TYPE_CHECKING:
     from farmcover.flight.config import FlightSection
 
 
+#: SCENARIO, and the options that go only with a field file as SCENARIO (a scenario sets them itself)
+_SCENARIO_ARG = typer.Argument(
+    ..., help="Scenario YAML file, or a field file (GeoJSON, Shapefile, KML/KMZ, ISOXML, WKT) to plan as is."
+)
+_DRONES = typer.Option(
+    None, "--drones", min=1, max=256, help="With a field file: the fleet's drones (default 1)."
+)
+_CELL = typer.Option(
+    None, "--cell-size", min=0.01, help="With a field file: the cell edge in metres (default 10)."
+)
+_FEATURE = typer.Option(
+    None, "--feature", help="With a field file: index, name or attribute=value (default all)."
+)
+
+
 def plan(
-    scenario: Path = typer.Argument(
-        ...,
-        help="Scenario YAML file, or a field file (GeoJSON, Shapefile, KML/KMZ, ISOXML, WKT) to plan as is.",
-    ),
+    scenario: Path = _SCENARIO_ARG,
     out: Path = typer.Option(..., "--out", help="Output folder (created if missing)."),
-    drones: int | None = typer.Option(
-        None, "--drones", min=1, max=256, help="With a field file: the fleet's drones (default 1)."
-    ),
-    cell_size: float | None = typer.Option(
-        None, "--cell-size", min=0.01, help="With a field file: the cell edge in metres (default 10)."
-    ),
-    feature: str | None = typer.Option(
-        None, "--feature", help="With a field file: feature index, name or attribute=value (default all)."
-    ),
+    drones: int | None = _DRONES,
+    cell_size: float | None = _CELL,
+    feature: str | None = _FEATURE,
     planner: str | None = typer.Option(
         None,
         "--planner",
@@ -69,7 +75,6 @@ def plan(
     clouds, the default fleet and flight) and --drones drones, --cell-size and --feature."""
     from farmcover.atomic import remove_stale_partials
     from farmcover.cli.terminal import markup_safe
-    from farmcover.config import load_scenario
     from farmcover.export import export_missions, summary_rows
     from farmcover.export.files import prepare_out_dir
     from farmcover.export.planning import plan_missions
@@ -77,19 +82,10 @@ def plan(
 
     planner = _planner_or_policy(planner, policy_path, trust_model)
     fmts = _check_options(planner, formats, firmware, altitude_step, out)  # before any planning
-    sc = _scenario_of(scenario, drones, cell_size, feature) if not _is_yaml(scenario) else None
-    if sc is None:
-        _only_with_a_field_file(scenario, drones, cell_size, feature)
-        sc = load_scenario(scenario)
+    sc = _load(scenario, drones, cell_size, feature)
     grid = build_grid(sc)
     run_seed = sc.evaluation.seed if seed is None else seed
-    policy = None
-    if policy_path is not None:
-        from farmcover.train.load import LearnedPolicy
-
-        policy = LearnedPolicy.from_file(
-            sc, policy_path, trust_model=trust_model, deterministic=sc.evaluation.deterministic
-        )
+    policy = _policy(sc, policy_path, trust_model)
     missions, planned = plan_missions(
         sc,
         grid,
@@ -112,8 +108,25 @@ def plan(
     _print_table(name, planned, rows, sc.fleet.speed_mps, written, out, missions.flight)
 
 
-def _is_yaml(path: Path) -> bool:
-    return path.suffix.lower() in (".yaml", ".yml")
+def _policy(sc: Any, policy_path: Path | None, trust_model: bool) -> Any:
+    """The ``--policy`` to fly (weights only unless ``--trust-model``), or None."""
+    if policy_path is None:
+        return None
+    from farmcover.train.load import LearnedPolicy
+
+    return LearnedPolicy.from_file(
+        sc, policy_path, trust_model=trust_model, deterministic=sc.evaluation.deterministic
+    )
+
+
+def _load(scenario: Path, drones: int | None, cell_size: float | None, feature: str | None) -> Any:
+    """The scenario file, or a field file's scenario with the field-file options."""
+    from farmcover.config import load_scenario
+
+    if scenario.suffix.lower() not in (".yaml", ".yml"):
+        return _scenario_of(scenario, drones, cell_size, feature)
+    _only_with_a_field_file(scenario, drones, cell_size, feature)
+    return load_scenario(scenario)
 
 
 def _only_with_a_field_file(
