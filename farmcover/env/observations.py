@@ -77,6 +77,7 @@ class ObservationBuilder:
         #: passable cells with nothing to image: shown as covered
         self.skip = np.ascontiguousarray(sim.skip, dtype=bool)
         self._has_skip = bool(self.skip.any())
+        self._cov: np.ndarray | None = None
         self.n_free = int(sim.n_free)
         self.guidance: GuidanceProvider = guidance if guidance is not None else default_guidance(scenario)
         #: the preset's family, which builds the arrays
@@ -113,10 +114,17 @@ class ObservationBuilder:
         return self.family.build(sim, ids, out, self._covered(sim), lambda: self._guidance(sim))
 
     def _covered(self, sim: Sim) -> np.ndarray:
-        """``covered``, with transit cells (nothing to image) marked covered too."""
+        """``covered``, with transit cells (nothing to image) marked covered too.
+
+        Written into one kept array (every real field has transit cells, those of its bounding box
+        outside it: a fresh ``B×H×W`` array per build cost an allocation per step). Read it before the
+        next build.
+        """
         if not self._has_skip:
             return sim.covered
-        return np.ascontiguousarray(sim.covered | self.skip)
+        if self._cov is None or self._cov.shape != sim.covered.shape:
+            self._cov = np.empty(sim.covered.shape, dtype=bool)
+        return np.bitwise_or(sim.covered, self.skip, out=self._cov)
 
     def _guidance(self, sim: Sim) -> np.ndarray:
         g = self.guidance.guidance_map(sim)

@@ -13,10 +13,12 @@ from farmcover.env.vector import FarmcoverVecEnv
 BENCH = Path(__file__).resolve().parents[2] / "scenarios" / "bench"
 
 
-def step_peak(B: int, steps: int = 120) -> tuple[int, int, bool]:
+def step_peak(
+    B: int, steps: int = 120, scenario: Path = BENCH / "egocentric_32x32_wind.yaml", **observation: object
+) -> tuple[int, int, bool]:
     """(peak bytes traced above the start while stepping, the observation batch's bytes, whether every
     returned observation array was one of the VecEnv's two kept buffers)."""
-    venv = FarmcoverVecEnv(load_scenario(BENCH / "egocentric_32x32_wind.yaml"), B, seed=0)
+    venv = FarmcoverVecEnv(load_scenario(scenario), B, seed=0, **observation)
     venv.reset()
     acts = np.random.default_rng(0).integers(0, 5, (steps + 5, venv.num_envs))
     for a in acts[:5]:
@@ -44,6 +46,16 @@ def test_a_step_allocates_a_small_fraction_of_the_observations_and_reuses_their_
     assert big_obs == 16 * small_obs
     assert big_peak < 0.05 * big_obs
     assert big_peak < 8 * max(small_peak, 1)
+
+
+def test_a_real_field_with_transit_cells_allocates_no_cell_sized_array_per_step() -> None:
+    # 35 × 25 cells, 501 of them transit (the bounding box outside the field, the holes): the observations
+    # mark transit cells covered, and a fresh covered-or-transit array per step would be 128 × 875 bytes,
+    # 9 % of the observations
+    field = BENCH.parent / "fields_bench" / "bg_19ha_holes.yaml"
+    peak, obs, owned = step_peak(128, 60, field, guidance=False)
+    assert owned and obs == 128 * 2 * 10 * 11 * 11 * 4
+    assert peak < 0.05 * obs
 
 
 def _pz_step_peak(k: int, copy: bool, steps: int = 150) -> int:
