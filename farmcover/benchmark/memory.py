@@ -25,7 +25,6 @@ import gc
 import json
 import os
 import resource
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -34,6 +33,7 @@ import numpy as np
 
 #: the goal: the env's memory at most this many times its state and observation arrays
 GOAL = 2.0
+ROOT = Path(__file__).resolve().parents[2]
 MIB = 2**20
 
 
@@ -107,23 +107,17 @@ def measure_farmcover(n_envs: int, size: int, steps: int, bench_dir: Path | None
 
 
 def run_child(argv: list[str], python: str | Path | None = None, timeout: float = 600.0) -> dict[str, Any]:
-    """Run one measuring child and return its JSON line (``{"error": ...}`` when it fails)."""
+    """Run one measuring child (one OpenMP thread) and return its JSON line, ``{"error": ...}`` when it
+    fails."""
+    from farmcover.benchmark.child import last_json, run, thread_env
+    from farmcover.errors import FarmcoverError
+
+    what = f"memory case ({Path(argv[0]).name})"
     try:
-        done = subprocess.run(
-            [str(python or sys.executable), *argv],
-            capture_output=True,
-            text=True,
-            timeout=timeout,
-            check=False,
-        )
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        return {"error": f"{type(exc).__name__}: {exc}"}
-    lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
-    if done.returncode != 0 or not lines:
-        tail = (done.stderr.strip().splitlines() or ["no output"])[-1]
-        return {"error": f"exit {done.returncode}: {tail}"}
-    result: dict[str, Any] = json.loads(lines[-1])
-    return result
+        _, stdout = run([str(python or sys.executable), *argv], thread_env(), str(ROOT), what, timeout)
+        return last_json(stdout, what)
+    except FarmcoverError as exc:
+        return {"error": str(exc)}
 
 
 def memory_case(

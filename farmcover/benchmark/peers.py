@@ -465,8 +465,7 @@ def run_peers_benchmark(
 
         if progress:
             progress(f"benchmark env --peers: memory, B = {memory_envs}")
-        python = peers_python or DEFAULT_PEERS_PYTHON
-        report["memory"] = memory_case(memory_envs, peers_python=python if Path(python).is_file() else None)
+        report["memory"] = memory_case(memory_envs, peers_python=peers_python or DEFAULT_PEERS_PYTHON)
     report["load_average_before"] = load_before
     report["load_average_after"] = list(os.getloadavg())
     return report

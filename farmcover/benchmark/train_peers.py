@@ -38,15 +38,14 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 import tempfile
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
+from farmcover.benchmark.child import last_json, run, thread_env
 from farmcover.benchmark.peers import DEFAULT_PEERS_PYTHON, ROOT, WORKER, machine, round_ratios, spread
 from farmcover.errors import FarmcoverError
 
@@ -89,37 +88,6 @@ class Runner(Protocol):
     def play(self) -> TrainRound: ...
 
 
-def _thread_env(extra: dict[str, str] | None = None) -> dict[str, str]:
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
-    return {**env, **(extra or {})}
-
-
-def _run(
-    cmd: list[str], env: dict[str, str], cwd: str, what: str, codes: tuple[int, ...] = (0,)
-) -> tuple[float, str]:
-    """Run ``cmd``; its wall time and stdout. Raises FarmcoverError with the end of stderr when its exit
-    status is not one of ``codes``."""
-    t0 = time.perf_counter()
-    try:
-        done = subprocess.run(
-            cmd, env=env, cwd=cwd, capture_output=True, text=True, timeout=TRAIN_TIMEOUT_S, check=False
-        )
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        raise FarmcoverError(f"{what}: {exc}") from None
-    seconds = time.perf_counter() - t0
-    if done.returncode not in codes:
-        tail = [ln for ln in done.stderr.splitlines() if ln.strip()][-1:] or ["nothing on stderr"]
-        raise FarmcoverError(f"{what} failed (exit {done.returncode}): {tail[0][:300]}")
-    return seconds, done.stdout
-
-
-def _last_json(stdout: str, what: str) -> dict[str, Any]:
-    lines = [ln for ln in stdout.splitlines() if ln.startswith("{")]
-    if not lines:
-        raise FarmcoverError(f"{what}: no JSON line on stdout ({stdout.strip()[-200:]!r})")
-    return dict(json.loads(lines[-1]))
-
-
 class FarmcoverTrainRun:
     """``farmcover train SCENARIO --timesteps N --no-progress --json`` in a fresh temporary run folder.
 
@@ -145,10 +113,14 @@ class FarmcoverTrainRun:
     def play(self) -> TrainRound:
         extra = {"PYTHONPATH": str(self.source_tree)} if self.source_tree is not None else None
         with tempfile.TemporaryDirectory(prefix="farmcover-train-bench-") as tmp:
-            seconds, stdout = _run(
-                self.command(str(Path(tmp) / "run")), _thread_env(extra), tmp, "farmcover train"
+            seconds, stdout = run(
+                self.command(str(Path(tmp) / "run")),
+                thread_env(extra),
+                tmp,
+                "farmcover train",
+                TRAIN_TIMEOUT_S,
             )
-        summary = _last_json(stdout, "farmcover train")
+        summary = last_json(stdout, "farmcover train")
         steps = int(summary["timesteps"])
         parts = {k: float(v) for k, v in dict(summary.get("phases_s", {})).items()}
         parts["training_wall_s"] = float(summary["wall_s"])
@@ -185,8 +157,8 @@ class PeerTrainRun:
         try:
             # exit 3 with {"missing": ...}: a package is not installed
             check = self._command({"check": True})
-            _, stdout = _run(check, _thread_env(), tempfile.gettempdir(), "peer", codes=(0, 3))
-            hello = _last_json(stdout, "peer")
+            _, stdout = run(check, thread_env(), tempfile.gettempdir(), "peer", TRAIN_TIMEOUT_S, codes=(0, 3))
+            hello = last_json(stdout, "peer")
         except FarmcoverError as exc:
             raise TrainPeerUnavailable(skip_line(str(exc))) from None
         if "missing" in hello:
@@ -200,8 +172,8 @@ class PeerTrainRun:
     def play(self) -> TrainRound:
         with tempfile.TemporaryDirectory(prefix="farmcover-train-bench-") as tmp:
             cmd = self._command({**self.settings, "out": str(Path(tmp) / "model.zip")})
-            seconds, stdout = _run(cmd, _thread_env(), tmp, "SB3 PPO on DSSE")
-        got = _last_json(stdout, "SB3 PPO on DSSE")
+            seconds, stdout = run(cmd, thread_env(), tmp, "SB3 PPO on DSSE", TRAIN_TIMEOUT_S)
+        got = last_json(stdout, "SB3 PPO on DSSE")
         parts = {k: float(got[k]) for k in ("import_s", "build_s", "learn_s", "save_s")}
         return TrainRound(seconds, float(got["learn_s"]), int(got["timesteps"]), os.getloadavg()[0], parts)
 
@@ -221,8 +193,8 @@ class FloorRun:
             str(self.scenario),
             str(self.timesteps),
         ]
-        _, stdout = _run(cmd, _thread_env(), tempfile.gettempdir(), "the network floor")
-        got = _last_json(stdout, "the network floor")
+        _, stdout = run(cmd, thread_env(), tempfile.gettempdir(), "the network floor", TRAIN_TIMEOUT_S)
+        got = last_json(stdout, "the network floor")
         seconds = float(got["seconds"])
         return TrainRound(seconds, seconds, self.timesteps, os.getloadavg()[0], dict(got["work"]))
 
