@@ -97,14 +97,12 @@ def _ellipses(
 
     room = inside.buffer(-margin)
     out: list[Any] = []
+    minx, miny, maxx, maxy = room.bounds
     for _ in range(count):
-        for _attempt in range(200):
+        for _attempt in range(0 if room.is_empty else 200):  # nothing left inside the margin: none fits
             a_m2 = area * rng.uniform(0.01, 0.04)
             aspect = rng.uniform(0.4, 1.0)
             a = math.sqrt(a_m2 / (math.pi * aspect))
-            minx, miny, maxx, maxy = room.bounds
-            if minx >= maxx or miny >= maxy:
-                break
             centre = shapely.Point(rng.uniform(minx, maxx), rng.uniform(miny, maxy))
             disc = centre.buffer(1.0, 16)
             e = affinity.rotate(affinity.scale(disc, a, a * aspect), float(rng.uniform(0, 180)))

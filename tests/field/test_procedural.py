@@ -88,6 +88,8 @@ def test_bad_requests_are_refused_with_the_reason() -> None:
         random_field(0, area_ha=0.0)
     with pytest.raises(FarmcoverError, match="could not place 15 holes"):
         random_field(0, area_ha=0.5, holes=15)
+    with pytest.raises(FarmcoverError, match="could not place 1 holes"):  # a strip narrower than 2 margins
+        random_field(0, "strip", area_ha=0.2, holes=1)
     with pytest.raises(FarmcoverError, match="latitude in −80…84"):
         random_field(0, origin_lonlat=(5.0, 88.0))
 
