@@ -88,7 +88,7 @@ def _egocentric_env(
     shadow: np.ndarray,  # bool[B, H, W]
     ta: np.ndarray,  # int32[B, H, W] time available, or dummy
     prob: np.ndarray,  # float32[B, H, W] next-step shadow probability, or dummy
-    ta_inv: float,  # 1/horizon when the forecast channel is ``time_available``, else 0
+    use_ta: bool,  # the forecast channel is ``time_available`` (``lut_ta``), else ``prob``
     guid: np.ndarray,  # float32[B, k, H, W] or dummy
     use_guid: bool,
     pos: np.ndarray,  # int64[B, k, 2]
@@ -164,7 +164,7 @@ def _egocentric_env(
         _plane_lut(free, pr, pc, half, win[j, i, 0], lut_mask, bias)
         _plane_lut(cov_b, pr, pc, half, win[j, i, 1], lut_mask, bias)
         _plane_lut(sh_b, pr, pc, half, win[j, i, 2], lut_mask, bias)
-        if ta_inv > 0.0:
+        if use_ta:
             _plane_lut(ta[b], pr, pc, half, win[j, i, 3], lut_ta, bias)
         else:
             _plane_lin(prob[b], pr, pc, half, win[j, i, 3], scale, bias)
@@ -208,7 +208,7 @@ def _egocentric_serial(
     shadow,
     ta,
     prob,
-    ta_inv,
+    use_ta,
     guid,
     use_guid,
     pos,
@@ -238,7 +238,7 @@ def _egocentric_serial(
             shadow,
             ta,
             prob,
-            ta_inv,
+            use_ta,
             guid,
             use_guid,
             pos,
@@ -344,9 +344,9 @@ class EgocentricObservation:
             if self._ta is None or self._ta.shape[0] != sim.B:
                 self._ta = np.empty((sim.B, self.H, self.W), np.int32)  # kept: one array, not one per step
             ta = sim.time_available(cfg.horizon, out=self._ta, near=self.window // 2)  # the windows read it
-            prob, ta_inv = self._dummy3, 1.0 / cfg.horizon
+            prob, use_ta = self._dummy3, True
         else:
-            ta, ta_inv = self._dummy3i, 0.0
+            ta, use_ta = self._dummy3i, False
             prob = np.ascontiguousarray(sim.shadow_forecast(1)[:, 0], dtype=np.float32)
         guid = guidance() if cfg.guidance else self._dummy4
         w, o = self.window, self.overview
@@ -363,7 +363,7 @@ class EgocentricObservation:
             ov = out[:, :, nw:].reshape(n, k, co, o, o)
             ov_ch0 = 0
         _egocentric_serial(
-            self.free, covered, sim.shadow, ta, prob, ta_inv, guid, bool(cfg.guidance), sim.pos,
+            self.free, covered, sim.shadow, ta, prob, use_ta, guid, bool(cfg.guidance), sim.pos,
             ids, w // 2, self._ranges, self._cell_pix, win, ov, ov_ch0, scale, bias, self._free_acc,
             self._lut_mask, self._lut_ta, self._inv_area,
         )  # fmt: skip
